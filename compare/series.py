@@ -1,0 +1,106 @@
+"""Tidy time series shared by both codes: rows of (time, quantity, probe, value).
+
+``series.csv`` has the header ``time,quantity,probe,value``; ``run.json`` holds the run metadata.
+Both are written atomically (temporary file in the same folder, then rename), so a reader sees
+either the old complete file or the new complete one.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+HEADER = ("time", "quantity", "probe", "value")
+
+
+class Series:
+    """Columns of a tidy series with lookup by (quantity, probe)."""
+
+    def __init__(self, time: np.ndarray, quantity: np.ndarray, probe: np.ndarray,
+                 value: np.ndarray):
+        self.time = np.asarray(time, dtype=float)
+        self.quantity = np.asarray(quantity, dtype=object)
+        self.probe = np.asarray(probe, dtype=object)
+        self.value = np.asarray(value, dtype=float)
+
+    @classmethod
+    def from_rows(cls, rows: Iterable[tuple[float, str, str, float]]) -> "Series":
+        rows = list(rows)
+        if not rows:
+            return cls(np.zeros(0), np.zeros(0, object), np.zeros(0, object), np.zeros(0))
+        t, q, p, v = zip(*rows)
+        return cls(np.array(t), np.array(q, dtype=object), np.array(p, dtype=object),
+                   np.array(v))
+
+    def keys(self) -> list[tuple[str, str]]:
+        return sorted(set(zip(self.quantity.tolist(), self.probe.tolist())))
+
+    def get(self, quantity: str, probe: str) -> tuple[np.ndarray, np.ndarray]:
+        """Times and values of one quantity at one probe, sorted by time."""
+        sel = (self.quantity == quantity) & (self.probe == probe)
+        t, v = self.time[sel], self.value[sel]
+        order = np.argsort(t, kind="stable")
+        return t[order], v[order]
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_csv(path: Path, series: Series) -> None:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(HEADER)
+    for t, q, p, v in zip(series.time, series.quantity, series.probe, series.value):
+        w.writerow((f"{t:.7g}", q, p, f"{v:.9g}"))
+    atomic_write_text(path, buf.getvalue())
+
+
+def read_csv(path: Path) -> Series:
+    with open(path, newline="", encoding="utf-8") as f:
+        r = csv.reader(f)
+        header = tuple(next(r))
+        if header != HEADER:
+            raise ValueError(f"{path}: not a series file (header {header})")
+        rows = [(float(t), q, p, float(v)) for t, q, p, v in r]
+    return Series.from_rows(rows)
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, default=_jsonable) + "\n")
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(type(o))
