@@ -45,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a case key, e.g. fluid.yield_stress=50")
     r.add_argument("--force", action="store_true", help="replace an existing result")
+    r.add_argument("--resume", action="store_true", help="continue an interrupted run")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     return p
 
@@ -88,11 +89,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     root = args.out / _safe_name(case.name)
     for code in codes:
         target = root / code
-        if (target / "run.json").exists() and not args.force:
+        if (target / "run.json").exists() and not (args.force or args.resume):
             raise CaseError(f"{target} already holds a result (use --force to replace it)")
     runners = [_runner(code) for code in codes]  # fails (exit 2) before anything is written
     for code, runner in zip(codes, runners):
-        meta = runner(case, root / code, progress=not args.quiet)
+        meta = runner(case, root / code, progress=not args.quiet, resume=args.resume)
         print(f"{code}: {case.name} done in {meta['wall_time_s']:.1f} s -> {root / code}")
     return 0
 
