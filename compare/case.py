@@ -94,6 +94,8 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "air_density": (float, 1.0, "kg/m^3"),
         "air_viscosity": (float, 1.48e-5, "m^2/s, kinematic"),
         "write_interval": (float, 0.5, "s, full field writes"),
+        "max_delta_t": (float, 0.01, "s, cap of the adaptive time step"),
+        "surface_tension": (float, 0.07, "N/m, liquid-air surface tension"),
     },
 }
 PHYSICAL_SECTIONS = ("flume", "reservoir", "obstacle", "sensors", "fluid", "run")
@@ -289,9 +291,10 @@ def _validate(d: dict[str, dict[str, Any]]) -> None:
                      ("obstacle", "window_width"), ("obstacle", "reference_height"),
                      ("foam", "dx"), ("foam", "max_co"), ("foam", "max_alpha_co"),
                      ("foam", "air_density"), ("foam", "air_viscosity"),
-                     ("foam", "write_interval")]:
+                     ("foam", "write_interval"), ("foam", "max_delta_t")]:
         positive(sec, key)
     for sec, key in [("obstacle", "height"), ("obstacle", "x"), ("sph", "alpha"),
+                     ("foam", "surface_tension"),
                      ("sph", "eta_factor"), ("run", "snapshot_interval"),
                      ("sph", "smoothing_interval"), ("sph", "threads")]:
         if d[sec][key] < 0:

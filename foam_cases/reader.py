@@ -1,0 +1,224 @@
+"""Read a finished (or interrupted) run: probe files -> tidy rows of observables, final fields.
+
+Rows are ``(time, quantity, probe, value)`` with the names and units of the harness
+(DESIGN.md, "Observables"). A resumed run has one ``postProcessing/<fo>/<start>/`` folder per
+start; a later start supersedes what an earlier one wrote after it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from foamlib import FoamFieldFile
+
+from .generate import read_meta
+
+Row = tuple[float, str, str, float]
+DRY_DEPTH = 1e-3  # m: below this the velocity (discharge / depth) is reported as 0
+
+
+def _start_dirs(fo_dir: Path) -> list[tuple[float, Path]]:
+    out = []
+    for d in fo_dir.glob("*"):
+        try:
+            out.append((float(d.name), d))
+        except ValueError:
+            continue
+    return sorted(out)
+
+
+def _parse_probe_file(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Times (m,) and values (m, n) or (m, n, 3) of one probes output file."""
+    rows = []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            rows.append(line.replace("(", " ").replace(")", " ").split())
+    if not rows:
+        return np.zeros(0), np.zeros((0, 0))
+    width = min(len(r) for r in rows)  # a line cut short by a kill is dropped below
+    data = np.array([r[:width] for r in rows if len(r) == width], dtype=float)
+    return data[:, 0], data[:, 1:]
+
+
+def read_probes(case_dir: str | Path, fo: str, field: str, n_points: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """One probed field over all starts of a run.
+
+    Returns
+    -------
+    times : (m,) array
+    values : (m, n_points) for scalars or (m, n_points, 3) for vectors
+    """
+    starts = _start_dirs(Path(case_dir) / "postProcessing" / fo)
+    ts, vs = [], []
+    for k, (t0, d) in enumerate(starts):
+        if not (d / field).is_file():
+            continue
+        t, v = _parse_probe_file(d / field)
+        ncomp = v.shape[1] // n_points if n_points else 1
+        if v.size and v.shape[1] != n_points * ncomp:
+            raise ValueError(f"{d / field}: {v.shape[1]} values per line for {n_points} probes")
+        v = v.reshape(len(t), n_points, ncomp) if ncomp > 1 else v
+        if k + 1 < len(starts):  # superseded by the next start
+            keep = t <= starts[k + 1][0] * (1 + 1e-12) + 1e-12
+            t, v = t[keep], v[keep]
+        ts.append(t)
+        vs.append(v)
+    if not ts:
+        raise FileNotFoundError(f"no {fo}/{field} probe output in {case_dir}/postProcessing")
+    return np.concatenate(ts), np.concatenate(vs)
+
+
+def read_volume(case_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Mud volume per unit width (m^2) over time, from the ``mudVolume`` function object."""
+    meta = read_meta(case_dir)
+    starts = _start_dirs(Path(case_dir) / "postProcessing" / "mudVolume")
+    ts, vs = [], []
+    for k, (t0, d) in enumerate(starts):
+        data = np.loadtxt(d / "volFieldValue.dat", comments="#", ndmin=2)
+        if not data.size:
+            continue
+        if k + 1 < len(starts):
+            data = data[data[:, 0] <= starts[k + 1][0] + 1e-12]
+        ts.append(data[:, 0])
+        vs.append(data[:, 1] / meta["grid"]["depth"])
+    return np.concatenate(ts), np.concatenate(vs)
+
+
+def _cumtrapz(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.zeros_like(v)
+    if len(t) > 1:
+        out[1:] = np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))
+    return out
+
+
+def _front(x: np.ndarray, alpha: np.ndarray, gap: list[float] | None, length: float
+           ) -> np.ndarray:
+    """alpha = 0.5 crossing at the downstream end of the wetted first row, per time."""
+    out = np.zeros(len(alpha))
+    for k, a in enumerate(alpha):
+        wet = np.nonzero(a >= 0.5)[0]
+        if not len(wet):
+            continue
+        i = wet[-1]
+        if i == len(x) - 1:
+            out[k] = length
+        elif gap is not None and x[i] < gap[0] < x[i + 1]:
+            out[k] = gap[0]  # stopped at the obstacle's upstream face
+        else:
+            out[k] = x[i] + (a[i] - 0.5) / (a[i] - a[i + 1]) * (x[i + 1] - x[i])
+    return out
+
+
+def read_rows(case_dir: str | Path) -> list[Row]:
+    """All observables of a run as tidy rows (see the module docstring)."""
+    case_dir = Path(case_dir)
+    meta = read_meta(case_dir)
+    p, lay = meta["params"], meta["layout"]
+    alpha_name, rho = f"alpha.{p['phase']}", float(p["rho"])
+    rows: list[Row] = []
+
+    fr = lay["front"]
+    t, a = read_probes(case_dir, "front", alpha_name, len(fr["points"]))
+    x = np.array([pt[0] for pt in fr["points"]])
+    rows += [(ti, "front", "bed", vi) for ti, vi in zip(t, _front(x, a, fr["gap"],
+                                                                   p["length"]))]
+    rows += _sensor_rows(case_dir, lay["sensors"], alpha_name, rho)
+    if lay["window"] is not None:
+        rows += _window_rows(case_dir, lay["window"], alpha_name)
+    return rows
+
+
+def _sensor_rows(case_dir: Path, sen: dict[str, Any], alpha_name: str, rho: float
+                 ) -> list[Row]:
+    n = len(sen["points"])
+    t, a = read_probes(case_dir, "sensors", alpha_name, n)
+    tu, u = read_probes(case_dir, "sensors", "U", n)
+    m = min(len(t), len(tu))  # an interrupted run may have one line more in one file
+    t, a, u = t[:m], a[:m], u[:m]
+    cols = {}
+    for key, c in sen["columns"].items():
+        idx, dy = np.array(c["index"], dtype=int), np.array(c["dy"])
+        ac, uc = a[:, idx], u[:, idx, :]
+        cols[key] = {"depth": ac @ dy, "discharge": (ac * uc[:, :, 0]) @ dy,
+                     "ke": (0.5 * rho * ac * (uc[:, :, 0] ** 2 + uc[:, :, 1] ** 2)) @ dy}
+    rows: list[Row] = []
+    for name, s in sen["probes"].items():
+        w = s["weight_right"]
+        L, R = cols[s["left"]], cols[s["right"]]
+        q = {k: (1 - w) * L[k] + w * R[k] for k in L}
+        depth, discharge = q["depth"], q["discharge"]
+        vel = np.where(depth >= DRY_DEPTH, discharge / np.maximum(depth, DRY_DEPTH), 0.0)
+        mom = rho * discharge  # the mud density: integral of rho_mud alpha u_x dy
+        for quantity, v in (("depth", depth), ("discharge", discharge), ("velocity", vel),
+                            ("momentum", mom), ("integrated_momentum", _cumtrapz(t, mom)),
+                            ("kinetic_energy", q["ke"])):
+            rows += [(ti, quantity, name, vi) for ti, vi in zip(t, v)]
+    up = cols[sen["upstream"]]["depth"]
+    rows += [(ti, "depth", "upstream", vi) for ti, vi in zip(t, up)]
+    return rows
+
+
+def _window_rows(case_dir: Path, win: dict[str, Any], alpha_name: str) -> list[Row]:
+    n = len(win["points"])
+    t, pr = read_probes(case_dir, "window", "p", n)
+    ta, a = read_probes(case_dir, "window", alpha_name, n)
+    m = min(len(t), len(ta))
+    t, pr, a = t[:m], pr[:m], a[:m]
+    cells = np.array(win["cells"], dtype=int)
+    pc, ac = pr[:, cells], a[:, cells]
+    pmax = pc.max(axis=1)
+    # Mean over the mud in the window (alpha-weighted), as the SPH mean runs over particles;
+    # 0 while the window is dry.
+    wet = ac.sum(axis=1)
+    pmean = np.where(wet > 1e-6, (ac * pc).sum(axis=1) / np.maximum(wet, 1e-6), 0.0)
+    force = pr[:, np.array(win["face"], dtype=int)] @ np.array(win["face_dy"])
+    rows: list[Row] = []
+    for quantity, v in (("pressure_max", pmax), ("pressure_mean", pmean), ("force", force),
+                        ("impulse", _cumtrapz(t, force))):
+        rows += [(ti, quantity, "obstacle", vi) for ti, vi in zip(t, v)]
+    hit = np.nonzero((ac > 0.5).any(axis=1))[0]
+    if len(hit):
+        rows.append((t[hit[0]], "first_contact", "obstacle", t[hit[0]]))
+    return rows
+
+
+def latest_time_dir(case_dir: str | Path) -> Path:
+    """The latest written (reconstructed) time folder."""
+    times = []
+    for d in Path(case_dir).glob("*"):
+        try:
+            times.append((float(d.name), d))
+        except ValueError:
+            continue
+    return max(times)[1]
+
+
+def _internal(path: Path, n: int) -> np.ndarray:
+    v = FoamFieldFile(path).internal_field
+    arr = np.asarray(v, dtype=float)
+    return np.broadcast_to(arr, (n,) + arr.shape).copy() if arr.ndim == 0 or (
+        arr.ndim == 1 and arr.shape[0] == 3 and n != 3) else arr
+
+
+def read_field(case_dir: str | Path, name: str, time_dir: Path | None = None) -> np.ndarray:
+    """A cell field of a (reconstructed) time folder, the latest by default."""
+    case_dir = Path(case_dir)
+    td = time_dir or latest_time_dir(case_dir)
+    n = read_meta(case_dir)["cells"]
+    return _internal(td / name, n)
+
+
+def final_alpha(case_dir: str | Path) -> dict[str, np.ndarray]:
+    """Cell centres (x, y), cell size and alpha of the latest written time."""
+    case_dir = Path(case_dir)
+    meta = read_meta(case_dir)
+    n = meta["cells"]
+    c = _internal(case_dir / "0" / "C", n)
+    td = latest_time_dir(case_dir)
+    alpha = _internal(td / f"alpha.{meta['params']['phase']}", n)
+    return {"x": c[:, 0], "y": c[:, 1], "alpha": alpha, "time": np.array(float(td.name)),
+            "dx": np.array(meta["params"]["dx"])}

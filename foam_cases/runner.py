@@ -1,0 +1,261 @@
+"""Run a generated case: mesh, reservoir, decomposition, interFoam (serial or MPI), with logs,
+a progress line, failure detection and resume.
+
+Each OpenFOAM application writes ``log.<application>`` in the case folder. The solver is
+started with :mod:`subprocess` rather than through foamlib because the runner must read its
+log while it runs (progress, Courant blow-up, NaN) and stop it when it goes wrong.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from functools import lru_cache
+from pathlib import Path
+from typing import IO, Any
+
+from foamlib import FoamFile
+
+from .generate import read_meta
+
+BASHRC = "/usr/share/openfoam/etc/bashrc"
+TAIL = 25  # log lines quoted in an error
+
+
+class FoamError(RuntimeError):
+    """An OpenFOAM step failed; the message ends with the last lines of its log."""
+
+
+class FoamNotFound(FoamError):
+    """OpenFOAM (interFoam) is not installed or its environment cannot be set up."""
+
+
+@lru_cache(maxsize=1)
+def foam_env() -> dict[str, str]:
+    """The environment OpenFOAM's applications need (Debian's bashrc sourced once).
+
+    Raises
+    ------
+    FoamNotFound
+        When interFoam cannot be found even after sourcing the bashrc.
+    """
+    env = dict(os.environ)
+    if not (env.get("WM_PROJECT_DIR") and shutil.which("interFoam", path=env.get("PATH"))):
+        bashrc = env.get("FOAM_BASHRC", BASHRC)
+        if not Path(bashrc).is_file():
+            raise FoamNotFound(f"no OpenFOAM environment: {bashrc} does not exist")
+        # The bashrc prints harmless complaints about helper scripts Debian does not ship.
+        out = subprocess.run(["bash", "-c", f'. "{bashrc}" >/dev/null 2>&1; env -0'],
+                             capture_output=True, check=False, env=env).stdout
+        env = dict(item.split("=", 1) for item in out.decode().split("\0") if "=" in item)
+    if not shutil.which("interFoam", path=env.get("PATH")):
+        raise FoamNotFound("interFoam is not on the PATH of the OpenFOAM environment")
+    # Open MPI refuses to run as root unless told; containers often are root. The vader
+    # single-copy mechanism fails in many containers (no ptrace): plain copies always work.
+    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_btl_vader_single_copy_mechanism="none")
+    return env
+
+
+def openfoam_version() -> str:
+    """The OpenFOAM version string (e.g. ``v1912``); raises :class:`FoamNotFound`."""
+    return foam_env().get("WM_PROJECT_VERSION", "unknown")
+
+
+def _tail(path: Path, n: int = TAIL) -> str:
+    try:
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError:
+        return "(no log)"
+    return "\n".join(lines[-n:])
+
+
+def run_tool(case_dir: Path, app: str, *args: str) -> None:
+    """Run one OpenFOAM utility in the case, its output in ``log.<app>``; raise on failure."""
+    log = case_dir / f"log.{app}"
+    with open(log, "w") as f:
+        rc = subprocess.run([app, *args], cwd=case_dir, env=foam_env(), stdout=f,
+                            stderr=subprocess.STDOUT, check=False).returncode
+    text = log.read_text(errors="replace")
+    if rc != 0 or "FOAM FATAL" in text:
+        raise FoamError(f"{app} failed (exit {rc}); last lines of {log}:\n{_tail(log)}")
+
+
+def time_dirs(case_dir: Path, ranks: int) -> list[float]:
+    """Written times (the processor0 ones for decomposed runs), sorted."""
+    base = case_dir / "processor0" if ranks > 1 else case_dir
+    out = []
+    for d in base.glob("*"):
+        try:
+            t = float(d.name)
+        except ValueError:
+            continue
+        if d.is_dir():
+            out.append(t)
+    return sorted(out)
+
+
+def prepare(case_dir: Path, ranks: int) -> None:
+    """Mesh, initial fields (reservoir), cell centres and, for MPI, the decomposition."""
+    for old in ["0", "constant/polyMesh", "postProcessing", *map(str, case_dir.glob("processor*"))]:
+        shutil.rmtree(case_dir / old, ignore_errors=True)
+    for d in case_dir.iterdir():  # results of an earlier run
+        try:
+            float(d.name)
+        except ValueError:
+            continue
+        shutil.rmtree(d)
+    shutil.copytree(case_dir / "0.orig", case_dir / "0")
+    run_tool(case_dir, "blockMesh")
+    run_tool(case_dir, "setFields")
+    # Cell centres for the final alpha field and the viscosity check (0/C).
+    run_tool(case_dir, "postProcess", "-func", "writeCellCentres", "-time", "0")
+    if ranks > 1:
+        run_tool(case_dir, "decomposePar", "-force")
+
+
+class _Monitor:
+    """Follows the solver log: time, step count, Courant number, failures."""
+
+    TIME = re.compile(r"^Time = (\S+)")
+    CO = re.compile(r"^Courant Number mean: \S+ max: (\S+)")
+    DT = re.compile(r"^deltaT = (\S+)")
+
+    def __init__(self, max_co: float):
+        self.t = self.dt = self.co = 0.0
+        self.steps = 0
+        self.failure = ""
+        self.blowup_co = max(20 * max_co, 5.0)
+        self._rest = ""
+
+    def feed(self, text: str) -> None:
+        lines = (self._rest + text).split("\n")
+        self._rest = lines.pop()
+        for line in lines:
+            self._line(line.strip())
+
+    def _line(self, line: str) -> None:
+        if "FOAM FATAL" in line:
+            self.failure = self.failure or "FOAM FATAL ERROR"
+        elif re.search(r"\bnan\b", line, re.IGNORECASE):
+            self.failure = self.failure or f"NaN in the solution ({line[:80]})"
+        elif m := self.TIME.match(line):
+            self.t = float(m.group(1))
+            self.steps += 1
+        elif m := self.CO.match(line):
+            self.co = float(m.group(1))
+            if self.co > self.blowup_co:
+                self.failure = f"Courant number blew up ({self.co:.3g} > {self.blowup_co:g})"
+        elif m := self.DT.match(line):
+            self.dt = float(m.group(1))
+            if self.dt < 1e-9:
+                self.failure = f"time step collapsed (deltaT = {self.dt:.3g} s)"
+
+
+def _fmt_eta(s: float) -> str:
+    return f"{int(s // 60)}:{int(s % 60):02d}" if s == s and s < 1e7 else "?"
+
+
+def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start: float,
+               progress: bool = True, stream: IO[str] = sys.stderr, poll: float = 0.5
+               ) -> dict[str, Any]:
+    """Run interFoam (``mpirun -np N interFoam -parallel`` for N > 1) until endTime.
+
+    Returns ``steps``, ``solver_wall_time_s``, ``t_reached``; raises :class:`FoamError` on a
+    failure, quoting the end of the log.
+    """
+    cmd = ["interFoam"] if ranks == 1 else [
+        "mpirun", "--oversubscribe", "-np", str(ranks), "interFoam", "-parallel"]
+    log = case_dir / "log.interFoam"
+    mon = _Monitor(max_co)
+    t0 = time.monotonic()
+    last_print = 0.0
+    with open(log, "a") as out, open(log, "r", errors="replace") as follow:
+        follow.seek(0, os.SEEK_END)
+        out.write(f"\n# mudflow-compare: {' '.join(cmd)} from t = {t_start}\n")
+        out.flush()
+        proc = subprocess.Popen(cmd, cwd=case_dir, env=foam_env(), stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            while True:
+                done = proc.poll() is not None
+                mon.feed(follow.read())
+                if mon.failure and not done:
+                    os.killpg(proc.pid, signal.SIGTERM)
+                    proc.wait()
+                    done = True
+                now = time.monotonic()
+                if progress and (now - last_print > 1.0 or done):
+                    last_print = now
+                    frac = (mon.t - t_start) / max(t_end - t_start, 1e-12)
+                    eta = (now - t0) * (1 - frac) / frac if frac > 0 else float("nan")
+                    stream.write(f"\rinterFoam t = {mon.t:.4f} / {t_end:g} s  "
+                                 f"dt {mon.dt:.2e}  Co {mon.co:.2f}  "
+                                 f"ETA {_fmt_eta(eta)}   ")
+                    stream.flush()
+                if done:
+                    break
+                time.sleep(poll)
+        except BaseException:  # Ctrl-C or any error here: do not leave the solver running
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
+                proc.wait()
+            raise
+        finally:
+            if progress:
+                stream.write("\n")
+    mon.feed("\n")  # the last line may lack its newline (a final FATAL line counts too)
+    if mon.failure or proc.returncode != 0:
+        reason = mon.failure or f"exit status {proc.returncode}"
+        raise FoamError(f"interFoam failed at t = {mon.t:g} s: {reason}; last lines of "
+                        f"{log}:\n{_tail(log)}")
+    return {"steps": mon.steps, "solver_wall_time_s": time.monotonic() - t0,
+            "t_reached": mon.t}
+
+
+def run(case_dir: str | Path, progress: bool = True, resume: bool = False,
+        stream: IO[str] = sys.stderr) -> dict[str, Any]:
+    """Prepare (unless resuming) and run a case written by :func:`foam_cases.write_case`.
+
+    Parameters
+    ----------
+    case_dir : path
+        The case folder.
+    progress : bool
+        Show a progress line (simulated time, ETA) on ``stream``.
+    resume : bool
+        Continue from the latest written time instead of starting over (a case that has no
+        mesh yet starts over).
+
+    Returns
+    -------
+    dict
+        ``steps`` (this invocation), ``wall_time_s``, ``ranks``, ``start_time``, ``end_time``,
+        ``resumed`` and the OpenFOAM ``version``.
+    """
+    case_dir = Path(case_dir)
+    p = read_meta(case_dir)["params"]
+    ranks, t_end = int(p["ranks"]), float(p["t_end"])
+    version = openfoam_version()
+    t0 = time.monotonic()
+    times = time_dirs(case_dir, ranks) if resume else []
+    resumed = resume and (case_dir / "constant" / "polyMesh").is_dir() and bool(times)
+    if not resumed:
+        prepare(case_dir, ranks)
+        times = [0.0]
+    start = max(times)
+    cd = FoamFile(case_dir / "system" / "controlDict")
+    cd["startFrom"] = "latestTime" if resumed else "startTime"
+    steps = 0
+    if start < t_end * (1 - 1e-9):
+        info = run_solver(case_dir, ranks, t_end, float(p["max_co"]), start, progress, stream)
+        steps = info["steps"]
+    if ranks > 1:
+        run_tool(case_dir, "reconstructPar", "-latestTime")
+    return {"steps": steps, "wall_time_s": time.monotonic() - t0, "ranks": ranks,
+            "start_time": start, "end_time": t_end, "resumed": resumed,
+            "version": version}
