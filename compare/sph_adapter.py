@@ -1,0 +1,133 @@
+"""From a flume case to an SPH scene and its probes, and from the run to series + metadata.
+
+Writes ``<out>/series.csv``, ``<out>/run.json``, particle snapshots ``<out>/snapshots/*.vtu``
+indexed by ``<out>/snapshots.pvd``, and ``<out>/final.vtu``.
+"""
+from __future__ import annotations
+
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+
+from sph.geometry import Domain, Rect
+from sph.probes import FrontProbe, Probe, SectionProbe, WindowProbe
+from sph.rheology import Rheology
+from sph.scene import Numerics, Scene, block_of_particles, hydrostatic_density
+from sph.solver import Solver, run
+from sph.vtk import SnapshotWriter, write_vtu
+
+from .case import Case
+from .series import Series, write_csv, write_json
+
+FRONT_BAND = 0.02  # m: the front is taken within 2 cm of the bed (DESIGN.md)
+
+
+def rheology_of(case: Case) -> Rheology:
+    fl = case.fluid
+    if fl.rheology == "newtonian":
+        return Rheology.newtonian(fl.viscosity)
+    return Rheology(consistency=fl.consistency, index=fl.index, yield_stress=fl.yield_stress,
+                    viscosity_max=fl.viscosity_max)
+
+
+def numerics_of(case: Case) -> Numerics:
+    s = case.sph
+    return Numerics(dx=s.dx, h_factor=s.h_factor, sound_speed=s.sound_speed,
+                    smoothing_interval=s.smoothing_interval, cfl=s.cfl,
+                    force_factor=s.force_factor, viscous_factor=s.viscous_factor,
+                    alpha=s.alpha, eta_factor=s.eta_factor)
+
+
+def domain_of(case: Case) -> Domain:
+    fl, ob = case.flume, case.obstacle
+    obstacles = (Rect(ob.x, ob.x + ob.thickness, ob.height),) if case.has_obstacle else ()
+    return Domain(length=fl.length, height=fl.height, upstream_wall=not fl.periodic,
+                  downstream_wall=not (fl.outflow or fl.periodic), top_wall=fl.top_wall,
+                  periodic=fl.periodic, outflow=fl.outflow, obstacles=obstacles)
+
+
+def scene_of(case: Case) -> Scene:
+    """The reservoir as a lattice at rest with hydrostatic density, gate gone at t = 0."""
+    num = numerics_of(case)
+    res, fl = case.reservoir, case.fluid
+    x, y = block_of_particles(0.0, res.length, 0.0, res.depth, num.dx)
+    gx, gy = case.gravity_vector
+    rho = hydrostatic_density(y, res.depth, gy, fl.density, num.sound_speed)
+    zeros = np.zeros_like(x)
+    mass = np.full_like(x, fl.density * num.dx * num.dx)
+    return Scene(x=x, y=y, u=zeros, v=zeros.copy(), rho=rho, mass=mass, domain=domain_of(case),
+                 rheology=rheology_of(case), density=fl.density, numerics=num,
+                 body_force=(gx, gy), t_end=case.run.t_end, name=case.name)
+
+
+def probes_of(case: Case) -> list[Probe]:
+    run_, ob = case.run, case.obstacle
+    solids = ((ob.x, ob.x + ob.thickness),) if case.has_obstacle else ()
+    probes: list[Probe] = [
+        FrontProbe("bed", run_.output_interval, band=FRONT_BAND, solids=solids),
+        SectionProbe("upstream", run_.output_interval, x=0.0, depth_only=True),
+    ]
+    for i, xs in enumerate(case.sensors.x):
+        probes.append(SectionProbe(f"X{i + 1}", run_.output_interval, x=xs,
+                                   band_width=case.sensors.band_width))
+    if ob.enabled:
+        probes.append(WindowProbe("obstacle", run_.pressure_interval, x_face=ob.x,
+                                  width=ob.window_width, height=case.window_height))
+    return probes
+
+
+def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False) -> dict[str, Any]:
+    """Run the SPH side of a case into ``out``; returns the run metadata (also run.json)."""
+    scene = scene_of(case)
+    probes = probes_of(case)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    writer = SnapshotWriter(out) if case.run.snapshot_interval > 0 else None
+
+    def snap(solver: Solver, state) -> None:
+        writer.write(solver.t, solver.x, solver.y, solver.u, solver.v, solver.rho,
+                     state.p[: state.nf], getattr(solver, "_mu", np.zeros(len(solver.x))))
+
+    t0 = time.time()
+    res = run(scene, probes, threads=case.sph.threads, progress=progress,
+              snapshot=snap if writer else None, snapshot_interval=case.run.snapshot_interval)
+    write_vtu(out / "final.vtu", res.x, res.y, res.u, res.v, res.rho, res.p, res.mu)
+    if writer:
+        writer.close()
+    write_csv(out / "series.csv", Series.from_rows(res.rows))
+    binding = max(res.limit_steps, key=res.limit_steps.get)
+    meta = {
+        "code": "sph",
+        "case": case.name,
+        "case_hash": case.hash(),
+        "case_toml": case.to_toml(),
+        "dx": case.sph.dx,
+        "h": scene.numerics.h,
+        "fluid_particles_initial": scene.n,
+        "fluid_particles_final": int(len(res.x)),
+        "ghost_particles_last": res.ghosts_last,
+        "steps": res.steps,
+        "t_end": res.t,
+        "wall_time_s": res.wall_time,
+        "started": t0,
+        "particle_steps_per_s": res.particle_steps / res.wall_time if res.wall_time else 0.0,
+        "fluid_particle_steps_per_s": (res.fluid_particle_steps / res.wall_time
+                                       if res.wall_time else 0.0),
+        "binding_limit": binding,
+        "limit_steps": res.limit_steps,
+        "dt_min": res.dt_min,
+        "dt_max": res.dt_max,
+        "mass_initial": res.mass_initial,
+        "mass_out": res.mass_out,
+        "mass_final": float(scene.mass[0] * len(res.x)),
+        "clamped": res.clamped,
+        "threads": numba.get_num_threads(),
+        "versions": {"python": platform.python_version(), "numpy": np.__version__,
+                     "numba": numba.__version__},
+    }
+    write_json(out / "run.json", meta)
+    return meta

@@ -1,0 +1,204 @@
+"""The SPH rates of the Laigle et al. (2007) model: continuity, velocity gradient, momentum.
+
+Continuity and velocity gradient (pass 1), for each fluid particle a over neighbours b
+(fluid and ghosts):
+
+.. math::
+    \\frac{d\\rho_a}{dt} = \\sum_b m_b\\, u_{ab}\\cdot\\nabla_a W_{ab}, \\qquad
+    (\\nabla u)_a = \\sum_b \\frac{m_b}{\\rho_b} (u_b - u_a) \\otimes \\nabla_a W_{ab},
+
+then D = sym(grad u), gammadot = sqrt(2 tr D^2), mu = mu(gammadot) and T = 2 mu D.
+Momentum (pass 2), with the Cauchy stress sigma = -P I + T and Monaghan's artificial
+viscosity entering like a pressure (Monaghan 1992):
+
+.. math::
+    \\frac{du_a}{dt} = \\sum_b m_b \\left(\\frac{\\sigma_a + \\sigma_b}{\\rho_a \\rho_b}
+    - \\Pi_{ab} I\\right) \\cdot \\nabla_a W_{ab} + g, \\qquad
+    \\Pi_{ab} = \\frac{-\\alpha c\\, \\mu_{ab}}{\\bar\\rho_{ab}}, \\;
+    \\mu_{ab} = \\frac{h\\, u_{ab}\\cdot x_{ab}}{r_{ab}^2 + \\eta^2} \\text{ if } u_{ab}\\cdot x_{ab}<0.
+
+A wall does not pull a particle that moves into it: in a fluid-ghost pair that approaches,
+the pressure sum P_a + P_g is clipped at zero, since a free-surface particle in tension (the
+surge tip) would otherwise be sucked through the bed by its own image. Clipping every pair
+instead detaches a collapsing column from its wall (measured). Pairs whose line of sight crosses a solid obstacle are skipped (a thin wall is thinner than the
+kernel support); only pairs where both ends are flagged near an obstacle are tested.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .kernel import dw_dr
+from .neighbours import min_image, neighbour_cell
+from .rheology import apparent_viscosity, strain_rate
+
+
+@njit(cache=True, inline="always")
+def crosses_rect(ax, ay, bx, by, r):
+    """True if the open segment a-b passes through the interior of rectangle r (Liang-Barsky)."""
+    eps = 1e-9
+    x0, y0, x1, y1 = r[0] + eps, r[1] + eps, r[2] - eps, r[3] - eps
+    dx, dy = bx - ax, by - ay
+    t0, t1 = 0.0, 1.0
+    for k in range(4):
+        if k == 0:
+            pk, qk = -dx, ax - x0
+        elif k == 1:
+            pk, qk = dx, x1 - ax
+        elif k == 2:
+            pk, qk = -dy, ay - y0
+        else:
+            pk, qk = dy, y1 - ay
+        if pk == 0.0:
+            if qk < 0.0:
+                return False
+        else:
+            t = qk / pk
+            if pk < 0.0:
+                if t > t1:
+                    return False
+                if t > t0:
+                    t0 = t
+            else:
+                if t < t0:
+                    return False
+                if t < t1:
+                    t1 = t
+    return t0 < t1
+
+
+@njit(cache=True, inline="always")
+def blocked(a, b, near, anchor, rects):
+    """Whether the pair (a, b) sees each other through an obstacle."""
+    if near[a] == 0 or near[b] == 0:
+        return False
+    for k in range(rects.shape[0]):
+        if crosses_rect(anchor[a, 0], anchor[a, 1], anchor[b, 0], anchor[b, 1], rects[k]):
+            return True
+    return False
+
+
+@njit(cache=True, parallel=True)
+def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, order,
+                            near, anchor, rects, rheo, drho, grad, mu, txx, txy, tyy):
+    """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
+
+    ``rheo`` = (K, n, tau_c, mu_max); ``grad`` rows are (du/dx, du/dy, dv/dx, dv/dy).
+    Returns the largest viscosity found.
+    """
+    support2 = 4.0 * h * h
+    period = grid[6]
+    mu_big = 0.0
+    for a in prange(nf):
+        xa, ya, ua, va = x[a], y[a], u[a], v[a]
+        dr = 0.0
+        g00 = 0.0
+        g01 = 0.0
+        g10 = 0.0
+        g11 = 0.0
+        ca = cell_of[a]
+        for dj in range(-1, 2):
+            for di in range(-1, 2):
+                c = neighbour_cell(ca, di, dj, grid)
+                if c < 0:
+                    continue
+                for kk in range(start[c], start[c + 1]):
+                    b = order[kk]
+                    if b == a:
+                        continue
+                    dx = min_image(xa - x[b], period)
+                    dy = ya - y[b]
+                    r2 = dx * dx + dy * dy
+                    if r2 >= support2 or r2 == 0.0:
+                        continue
+                    if blocked(a, b, near, anchor, rects):
+                        continue
+                    r = math.sqrt(r2)
+                    f = dw_dr(r, h) / r
+                    wx, wy = f * dx, f * dy
+                    du, dv = ua - u[b], va - v[b]
+                    dr += m[b] * (du * wx + dv * wy)
+                    vb = m[b] / rho[b]
+                    g00 -= vb * du * wx
+                    g01 -= vb * du * wy
+                    g10 -= vb * dv * wx
+                    g11 -= vb * dv * wy
+        drho[a] = dr
+        grad[a, 0] = g00
+        grad[a, 1] = g01
+        grad[a, 2] = g10
+        grad[a, 3] = g11
+        dxx, dxy, dyy = g00, 0.5 * (g01 + g10), g11
+        mua = apparent_viscosity(strain_rate(dxx, dxy, dyy), rheo[0], rheo[1], rheo[2], rheo[3])
+        mu[a] = mua
+        txx[a] = 2.0 * mua * dxx
+        txy[a] = 2.0 * mua * dxy
+        tyy[a] = 2.0 * mua * dyy
+    for a in range(nf):
+        if mu[a] > mu_big:
+            mu_big = mu[a]
+    return mu_big
+
+
+@njit(cache=True, parallel=True)
+def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy,
+             grid, cell_of, start, order, near, anchor, rects, viscous, dudt, dvdt):
+    """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g)."""
+    support2 = 4.0 * h * h
+    period = grid[6]
+    for a in prange(nf):
+        xa, ya, ua, va, ra = x[a], y[a], u[a], v[a], rho[a]
+        sxa, sya, sxya = -p[a], -p[a], 0.0
+        if viscous:
+            sxa += txx[a]
+            sya += tyy[a]
+            sxya = txy[a]
+        ax = 0.0
+        ay = 0.0
+        ca = cell_of[a]
+        for dj in range(-1, 2):
+            for di in range(-1, 2):
+                c = neighbour_cell(ca, di, dj, grid)
+                if c < 0:
+                    continue
+                for kk in range(start[c], start[c + 1]):
+                    b = order[kk]
+                    if b == a:
+                        continue
+                    dx = min_image(xa - x[b], period)
+                    dy = ya - y[b]
+                    r2 = dx * dx + dy * dy
+                    if r2 >= support2 or r2 == 0.0:
+                        continue
+                    if blocked(a, b, near, anchor, rects):
+                        continue
+                    r = math.sqrt(r2)
+                    f = dw_dr(r, h) / r
+                    wx, wy = f * dx, f * dy
+                    rb = rho[b]
+                    k = m[b] / (ra * rb)
+                    vr = (ua - u[b]) * dx + (va - v[b]) * dy
+                    pb = p[b]
+                    if b >= nf and vr < 0.0 and p[a] + pb < 0.0:
+                        pb = -p[a]  # a wall does not pull a particle that moves into it
+                    sxx = sxa - pb
+                    syy = sya - pb
+                    sxy = sxya
+                    if viscous:
+                        sxx += txx[b]
+                        syy += tyy[b]
+                        sxy += txy[b]
+                    sxx *= k
+                    syy *= k
+                    sxy *= k
+                    if vr < 0.0:
+                        mu_ab = h * vr / (r2 + eta2)
+                        pi_ab = -alpha * c_sound * mu_ab / (0.5 * (ra + rb))
+                        sxx -= m[b] * pi_ab
+                        syy -= m[b] * pi_ab
+                    ax += sxx * wx + sxy * wy
+                    ay += sxy * wx + syy * wy
+        dudt[a] = ax + gx
+        dvdt[a] = ay + gy

@@ -1,0 +1,93 @@
+"""Cell-list neighbour search, O(N): particles binned in square cells of side >= 2h.
+
+``build_cells`` sorts particle indices by cell (a counting sort, O(N)); the force loops then
+visit the 3 x 3 block of cells around each particle. In a periodic direction the cells wrap
+around and distances use the minimum image.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+class Grid:
+    """Cell grid metadata: origin, cell size, counts, and the periodic length (0 = none)."""
+
+    __slots__ = ("x0", "y0", "size_x", "size_y", "ncx", "ncy", "period")
+
+    def __init__(self, x0: float, y0: float, size_x: float, size_y: float, ncx: int, ncy: int,
+                 period: float):
+        self.x0, self.y0, self.size_x, self.size_y = x0, y0, size_x, size_y
+        self.ncx, self.ncy, self.period = ncx, ncy, period
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.x0, self.y0, self.size_x, self.size_y, self.ncx, self.ncy,
+                         self.period])
+
+
+def make_grid(x: np.ndarray, y: np.ndarray, cell: float, period: float = 0.0) -> Grid:
+    """A grid covering all particles, cells of side >= ``cell``; periodic in x if period > 0."""
+    y0 = float(y.min()) - 1e-9
+    ncy = max(1, int(math.floor((float(y.max()) - y0) / cell)) + 1)
+    if period > 0.0:
+        ncx = max(3, int(math.floor(period / cell)))
+        if period / ncx < cell - 1e-12:
+            raise ValueError("periodic length shorter than three kernel supports")
+        return Grid(0.0, y0, period / ncx, cell, ncx, ncy, period)
+    x0 = float(x.min()) - 1e-9
+    ncx = max(1, int(math.floor((float(x.max()) - x0) / cell)) + 1)
+    return Grid(x0, y0, cell, cell, ncx, ncy, 0.0)
+
+
+@njit(cache=True)
+def build_cells(x, y, n, grid):
+    """Counting sort of particles 0..n-1 by cell.
+
+    Returns ``(cell_of, start, order)``: particle i lies in cell ``cell_of[i]``; the particles
+    of cell c are ``order[start[c]:start[c + 1]]``.
+    """
+    x0, y0, sx, sy = grid[0], grid[1], grid[2], grid[3]
+    ncx, ncy = int(grid[4]), int(grid[5])
+    cell_of = np.empty(n, dtype=np.int64)
+    counts = np.zeros(ncx * ncy + 1, dtype=np.int64)
+    for i in range(n):
+        ix = int((x[i] - x0) / sx)
+        iy = int((y[i] - y0) / sy)
+        ix = min(max(ix, 0), ncx - 1)
+        iy = min(max(iy, 0), ncy - 1)
+        c = iy * ncx + ix
+        cell_of[i] = c
+        counts[c + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell_of[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return cell_of, start, order
+
+
+@njit(cache=True, inline="always")
+def neighbour_cell(c, di, dj, grid):
+    """Index of the cell offset by (di, dj) from cell c, or -1 outside a non-periodic grid."""
+    ncx, ncy = int(grid[4]), int(grid[5])
+    ix = c % ncx + di
+    iy = c // ncx + dj
+    if iy < 0 or iy >= ncy:
+        return -1
+    if grid[6] > 0.0:
+        ix = ix % ncx
+    elif ix < 0 or ix >= ncx:
+        return -1
+    return iy * ncx + ix
+
+
+@njit(cache=True, inline="always")
+def min_image(dx, period):
+    """Minimum-image separation in a periodic direction (period 0: unchanged)."""
+    if period > 0.0:
+        dx -= period * math.floor(dx / period + 0.5)
+    return dx

@@ -1,0 +1,80 @@
+"""What the solver is given: particles, walls, material, numerics, and when to stop.
+
+A ``Scene`` knows nothing about flumes or OpenFOAM; the ``compare`` package builds one from a
+case file. ``block_of_particles`` and ``hydrostatic_state`` help build initial conditions.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import Domain
+from .rheology import Rheology
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Numerical parameters of the weakly compressible scheme (SI units)."""
+
+    dx: float
+    h_factor: float = 1.2
+    sound_speed: float = 20.0
+    smoothing_interval: int = 20    # steps; 0 = no density smoothing
+    cfl: float = 0.25               # dt <= cfl h / (c + |u|max)
+    force_factor: float = 0.25      # dt <= f sqrt(h / |a|max)
+    viscous_factor: float = 0.125   # dt <= f rho h^2 / mu (explicit viscous limit)
+    alpha: float = 0.01             # Monaghan artificial viscosity
+    eta_factor: float = 0.1         # eta = eta_factor h
+    background_pressure: float = 0.0
+
+    @property
+    def h(self) -> float:
+        return self.h_factor * self.dx
+
+
+@dataclass
+class Scene:
+    """Initial particles (per unit width: mass = rho dx^2), walls, material and run length."""
+
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    rho: np.ndarray
+    mass: np.ndarray
+    domain: Domain
+    rheology: Rheology
+    density: float                  # rho0 of the equation of state
+    numerics: Numerics
+    body_force: tuple[float, float]
+    t_end: float
+    name: str = "scene"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return len(self.x)
+
+    def pressure(self) -> np.ndarray:
+        """P = P0 + c^2 (rho - rho0)."""
+        c = self.numerics.sound_speed
+        return self.numerics.background_pressure + c * c * (self.rho - self.density)
+
+
+def block_of_particles(x0: float, x1: float, y0: float, y1: float,
+                       dx: float) -> tuple[np.ndarray, np.ndarray]:
+    """Particles on a square lattice of spacing dx filling [x0, x1] x [y0, y1] (cell centres)."""
+    nx = max(1, int(round((x1 - x0) / dx)))
+    ny = max(1, int(round((y1 - y0) / dx)))
+    xs = x0 + (np.arange(nx) + 0.5) * dx
+    ys = y0 + (np.arange(ny) + 0.5) * dx
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return gx.ravel(), gy.ravel()
+
+
+def hydrostatic_density(y: np.ndarray, top: float, gy: float, rho0: float,
+                        c: float) -> np.ndarray:
+    """Density giving P = rho0 |gy| (top - y) through the linear equation of state."""
+    p = rho0 * (-gy) * (top - y)
+    return rho0 + p / (c * c)
