@@ -144,14 +144,23 @@ def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, ord
 
 @njit(cache=True, parallel=True)
 def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy,
-             grid, cell_of, start, order, near, anchor, rects, viscous, dudt, dvdt):
-    """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g)."""
+             grid, cell_of, start, order, near, anchor, rects, viscous, laplacian, mu,
+             dudt, dvdt):
+    """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).
+
+    ``viscous``: 0 inviscid; 1 viscous stress T in the stress form (the paper's); with
+    ``laplacian`` the viscous force is instead Morris et al.'s (1997) form with variable
+    viscosity, sum_b m_b (mu_a + mu_b) (x_ab . grad W) u_ab / (rho_a rho_b (r^2 + eta^2)),
+    which sees the odd-even velocity modes that the stress form (two first derivatives)
+    leaves undamped. ``mu`` holds the viscosity of every particle (ghosts: their parent's).
+    """
+    stress = viscous and not laplacian
     support2 = 4.0 * h * h
     period = grid[6]
     for a in prange(nf):
         xa, ya, ua, va, ra = x[a], y[a], u[a], v[a], rho[a]
         sxa, sya, sxya = -p[a], -p[a], 0.0
-        if viscous:
+        if stress:
             sxa += txx[a]
             sya += tyy[a]
             sxya = txy[a]
@@ -186,7 +195,7 @@ def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, 
                     sxx = sxa - pb
                     syy = sya - pb
                     sxy = sxya
-                    if viscous:
+                    if stress:
                         sxx += txx[b]
                         syy += tyy[b]
                         sxy += txy[b]
@@ -200,5 +209,9 @@ def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, 
                         syy -= m[b] * pi_ab
                     ax += sxx * wx + sxy * wy
                     ay += sxy * wx + syy * wy
+                    if laplacian:
+                        lv = m[b] * (mu[a] + mu[b]) * (dx * wx + dy * wy) / (ra * rb * (r2 + eta2))
+                        ax += lv * (ua - u[b])
+                        ay += lv * (va - v[b])
         dudt[a] = ax + gx
         dvdt[a] = ay + gy

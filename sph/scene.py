@@ -27,6 +27,7 @@ class Numerics:
     alpha: float = 0.01             # Monaghan artificial viscosity
     eta_factor: float = 0.1         # eta = eta_factor h
     background_pressure: float = 0.0
+    viscous_operator: str = "stress"  # "stress" (the paper's) or "laplacian" (Morris 1997)
 
     @property
     def h(self) -> float:

@@ -132,6 +132,7 @@ class Solver:
         self.walls = scene.domain.arrays()
         self.rects = self.walls["obstacles"]
         self.viscous = not scene.rheology.is_inviscid
+        self.laplacian = self.viscous and num.viscous_operator == "laplacian"
         self.rheo = scene.rheology.as_array()
         if threads:
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
@@ -191,11 +192,14 @@ class Solver:
                         sc.density, num.background_pressure, c2)
         if self.viscous:
             ghost_stress(gh, nf, grad, mu, txx, txy, tyy)
+        mu_all = np.empty(n)
+        mu_all[:nf] = mu
+        mu_all[nf:] = mu[gh[:, 2].astype(np.int64)]
         dudt, dvdt = np.empty(nf), np.empty(nf)
         gx, gy = sc.body_force
         momentum(nf, X, Y, U, V, R, P, M, txx, txy, tyy, self.h, num.sound_speed, num.alpha,
                  (num.eta_factor * self.h) ** 2, gx, gy, grid, cell_of, start, order, near,
-                 anchor, self.rects, self.viscous, dudt, dvdt)
+                 anchor, self.rects, self.viscous, self.laplacian, mu_all, dudt, dvdt)
         state = State(self.t, nf, X, Y, U, V, R, P, M, self.h, num.dx, grid, start, order)
         self._mu = mu
         speed = math.sqrt(float(np.max(self.u ** 2 + self.v ** 2))) if nf else 0.0
