@@ -89,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         estimate = max(estimate, meta["wall_time_s"] * 1.1)
         print(f"{dt.datetime.now(dt.timezone.utc):%H:%M:%S} {name}: done in "
               f"{meta['wall_time_s'] / 60:.1f} min, {meta['steps']} steps", flush=True)
+        if args.t_end is not None or args.dx is not None:
+            continue  # a test run is not a baseline
         paths = store(name, out, args.note)
         if not args.no_commit:
             _commit(paths, f"baselines: {name} VOF reference ({case.foam.dx * 1000:g} mm, "

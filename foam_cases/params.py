@@ -134,10 +134,12 @@ class FlumeParams:
                 raise ParamError("the obstacle must stand between the reservoir and the end")
             if self.obstacle_height >= self.height:
                 raise ParamError("the obstacle reaches the top of the domain")
-            cells = round(self.obstacle_height / self.dx)
-            if cells < 2:
+            # Judged on the requested dx, not on the rounded cell count: 1.7 cells rounded
+            # up to 2 would hide a mesh too coarse for the obstacle.
+            ratio = self.obstacle_height / self.dx
+            if ratio < 2 - 1e-9:
                 raise ParamError(
-                    f"dx = {self.dx} m gives {cells} cell(s) over the {self.obstacle_height} m "
+                    f"dx = {self.dx} m gives {ratio:.2g} cells over the {self.obstacle_height} m "
                     "obstacle: at least 2 are needed to resolve it")
         if self.window is not None:
             x0, x1, h = self.window
