@@ -25,6 +25,10 @@ REQUIRED = object()  # marker: the key has no default
 class CaseError(ValueError):
     """A case description that cannot be run (message is one line)."""
 
+    def __init__(self, message: object = "") -> None:
+        # user text (a quoted TOML key, a path) may hold newlines: keep the message one line
+        super().__init__(_one_line(str(message)))
+
 
 # section -> key -> (type, default, help). Types: float, int, bool, str, "floats" (list of float).
 SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
@@ -165,9 +169,12 @@ def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Case:
     """Read and validate a case file; ``overrides`` maps dotted keys to values."""
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        with open(p, "rb") as f:
+            raw = f.read(1_000_001)  # never read a huge file whole
     except OSError as e:
-        raise CaseError(f"cannot read case file {p}: {e.strerror}") from None
+        raise CaseError(f"cannot read case file {p}: {e.strerror or e}") from None
+    except ValueError as e:  # e.g. an embedded NUL in the path
+        raise CaseError(f"cannot read case file {str(p)!r}: {e}") from None
     if len(raw) > 1_000_000:
         raise CaseError(f"case file {p} is larger than 1 MB")
     try:
@@ -180,8 +187,10 @@ def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Case:
 def loads(text: str, overrides: dict[str, Any] | None = None, source: str = "<case>") -> Case:
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
+    except ValueError as e:  # TOMLDecodeError, or an integer beyond Python's digit limit
         raise CaseError(f"{source}: malformed TOML: {_one_line(str(e))}") from None
+    except RecursionError:
+        raise CaseError(f"{source}: malformed TOML: arrays or tables nested too deeply") from None
     return from_dict(_apply_overrides(data, overrides or {}))
 
 
@@ -221,8 +230,10 @@ def parse_override(item: str) -> tuple[str, Any]:
     key = key.strip()
     try:
         parsed = tomllib.loads(f"v = {value}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (ValueError, KeyError):  # not a TOML value (or no value at all): a bare string
         parsed = value.strip()
+    except RecursionError:
+        raise CaseError(f"--set {key}: value nested too deeply") from None
     return key, parsed
 
 
@@ -242,25 +253,29 @@ def _apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[st
 def _coerce(name: str, value: Any, typ: Any) -> Any:
     if typ is bool:
         if not isinstance(value, bool):
-            raise CaseError(f"{name} must be true or false, got {value!r}")
+            raise CaseError(f"{name} must be true or false, got {_show(value)}")
         return value
     if typ is str:
         if not isinstance(value, str):
-            raise CaseError(f"{name} must be a string, got {value!r}")
+            raise CaseError(f"{name} must be a string, got {_show(value)}")
         if len(value) > 200:
             raise CaseError(f"{name} is longer than 200 characters")
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            raise CaseError(f"{name} is not valid Unicode text") from None
         return value
     if typ is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise CaseError(f"{name} must be an integer, got {value!r}")
+            raise CaseError(f"{name} must be an integer, got {_show(value)}")
         if abs(value) > 10**9:
-            raise CaseError(f"{name} = {value} is out of range")
+            raise CaseError(f"{name} = {_show(value)} is out of range")
         return value
     if typ is float:
         return _number(name, value)
     if typ == "floats":
         if not isinstance(value, list):
-            raise CaseError(f"{name} must be a list of numbers, got {value!r}")
+            raise CaseError(f"{name} must be a list of numbers, got {_show(value)}")
         if len(value) > 100:
             raise CaseError(f"{name} has more than 100 entries")
         return [_number(f"{name}[{i}]", v) for i, v in enumerate(value)]
@@ -269,10 +284,12 @@ def _coerce(name: str, value: Any, typ: Any) -> Any:
 
 def _number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise CaseError(f"{name} must be a number, got {value!r}")
+        raise CaseError(f"{name} must be a number, got {_show(value)}")
+    if isinstance(value, int) and abs(value) > 10**12:  # before float(): no OverflowError
+        raise CaseError(f"{name} must be a finite number of sensible size, got {_show(value)}")
     v = float(value)
     if not math.isfinite(v) or abs(v) > 1e12:
-        raise CaseError(f"{name} must be a finite number of sensible size, got {value!r}")
+        raise CaseError(f"{name} must be a finite number of sensible size, got {_show(value)}")
     return v
 
 
@@ -377,6 +394,17 @@ def _one_line(msg: str) -> str:
     return " ".join(msg.split())
 
 
+def _show(value: Any, limit: int = 60) -> str:
+    """A short repr for messages; never fails (an int beyond the digit limit has no str)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
+        return f"an integer of about {value.bit_length() * 0.30103:.0f} digits"
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - whatever a hostile value does, the message stays
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 # --------------------------------------------------------------------------- writing
 def dumps_toml(data: dict[str, dict[str, Any]]) -> str:
     """TOML text of a validated case, with each key's meaning as a comment."""
@@ -396,7 +424,24 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
-        return json.dumps(v)
+        return _toml_string(v)
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return repr(v)
+
+
+def _toml_string(v: str) -> str:
+    """A TOML basic string (json.dumps would write astral characters as surrogate pairs,
+    which TOML refuses, and leaves DEL unescaped)."""
+    out = []
+    for ch in v:
+        o = ord(ch)
+        if ch == '"':
+            out.append('\\"')
+        elif ch == "\\":
+            out.append("\\\\")
+        elif o < 0x20 or o == 0x7F:
+            out.append(f"\\u{o:04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'

@@ -6,6 +6,7 @@ exit status 2, before anything is written.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -15,6 +16,7 @@ from .case import Case, CaseError, load, parse_override
 
 EXIT_BAD_INPUT = 2
 CODES = ("sph", "foam")
+DEFAULT_CASE = "slope20_h5"
 
 
 class UsageError(Exception):
@@ -35,7 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a case with one or both codes")
     src = r.add_mutually_exclusive_group()
-    src.add_argument("--case", default="slope20_h5", help="named case (default slope20_h5)")
+    # default None, not the name: argparse misses --case X --case-file Y when X *is* the default
+    # string object (as in main(["run", "--case", "slope20_h5", ...]) called from Python)
+    src.add_argument("--case", default=None, help=f"named case (default {DEFAULT_CASE})")
     src.add_argument("--case-file", type=Path, help="your own case TOML")
     r.add_argument("--code", choices=CODES + ("both",), default="sph")
     r.add_argument("--dx", type=float, help="resolution of each code run (m)")
@@ -65,13 +69,38 @@ def resolve_case(args: argparse.Namespace) -> Case:
         overrides[key] = value
     if args.case_file is not None:
         return load(args.case_file, overrides)
-    return cases.get(args.case, overrides)
+    return cases.get(args.case if args.case is not None else DEFAULT_CASE, overrides)
 
 
 def _safe_name(name: str) -> str:
-    if not name or any(ch in name for ch in "/\\\0") or name in (".", "..") or len(name) > 100:
+    if (not name or any(ch in name for ch in "/\\") or any(ord(ch) < 32 or ord(ch) == 127
+                                                          for ch in name)
+            or name in (".", "..") or len(name) > 100):
         raise CaseError(f"case name {name!r} cannot be used as a folder name")
     return name
+
+
+def _check_writable(target: Path) -> None:
+    """Refuse (exit 2, nothing written) an output path that cannot become a folder."""
+    try:
+        _check_writable_path(target)
+    except (OSError, ValueError) as e:  # name too long, embedded NUL, ...
+        raise CaseError(f"output path {str(target)!r} cannot be used: "
+                        f"{getattr(e, 'strerror', None) or e}") from None
+
+
+def _check_writable_path(target: Path) -> None:
+    p = target
+    while not p.exists():
+        if p.is_symlink():  # a dangling link
+            raise CaseError(f"output path {p} is a broken symbolic link")
+        if p.parent == p:
+            return
+        p = p.parent
+    if not p.is_dir():
+        raise CaseError(f"output path {p} exists and is not a folder")
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise CaseError(f"output folder {p} is not writable")
 
 
 def cmd_cases(args: argparse.Namespace) -> int:
@@ -89,6 +118,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     root = args.out / _safe_name(case.name)
     for code in codes:
         target = root / code
+        _check_writable(target)
         if (target / "run.json").exists() and not (args.force or args.resume):
             raise CaseError(f"{target} already holds a result (use --force to replace it)")
     runners = [_runner(code) for code in codes]  # fails (exit 2) before anything is written
@@ -118,7 +148,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_cases(args)
         return cmd_run(args)
     except (CaseError, UsageError) as e:
-        print(f"compare: error: {e}", file=sys.stderr)
+        msg = " ".join(str(e).split())  # one line, whatever user text the message quotes
+        print(f"compare: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("compare: interrupted", file=sys.stderr)

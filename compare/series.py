@@ -19,6 +19,16 @@ import numpy as np
 HEADER = ("time", "quantity", "probe", "value")
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+# mkstemp creates its file 0600: give the final file the mode open() would (0666 & ~umask)
+_FILE_MODE = 0o666 & ~_umask()
+
+
 class Series:
     """Columns of a tidy series with lookup by (quantity, probe)."""
 
@@ -59,6 +69,7 @@ def atomic_write_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            os.fchmod(f.fileno(), _FILE_MODE)
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
@@ -81,7 +92,7 @@ def write_csv(path: Path, series: Series) -> None:
 def read_csv(path: Path) -> Series:
     with open(path, newline="", encoding="utf-8") as f:
         r = csv.reader(f)
-        header = tuple(next(r))
+        header = tuple(next(r, ()))
         if header != HEADER:
             raise ValueError(f"{path}: not a series file (header {header})")
         rows = [(float(t), q, p, float(v)) for t, q, p, v in r]
