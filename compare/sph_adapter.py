@@ -90,7 +90,7 @@ def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False)
 
     def snap(solver: Solver, state) -> None:
         writer.write(solver.t, solver.x, solver.y, solver.u, solver.v, solver.rho,
-                     state.p[: state.nf], getattr(solver, "_mu", np.zeros(len(solver.x))))
+                     state.p[: state.nf], solver.mu)
 
     t0 = time.time()
     res = run(scene, probes, threads=case.sph.threads, progress=progress,

@@ -1,0 +1,270 @@
+"""The time step as one compiled loop: many steps per call, no Python in between.
+
+A step is a symplectic Euler step with one evaluation of the rates, in which density, like
+position, is advanced with the newest velocity (updating rho and u both from old values is
+forward Euler for the acoustic waves, which grows without bound):
+
+1. ``neighbourhood``: mirror ghosts of the particles near walls, bin all particles in cells;
+2. ``continuity_and_gradient``: d rho/dt from the current positions and velocities (u^{n+1} of
+   the last step), the velocity gradient, apparent viscosity and stress; then
+   ``update_density``: rho += dt_last d rho/dt and, every n steps, the reset of each density
+   to its mean over those n steps (Laigle et al. 2007);
+3. ``momentum`` with the new pressures; the time step from the limits that can bind;
+4. u += dt a; x += dt u; particles pushed back out of walls and obstacles (a guard, counted).
+
+``run_steps`` returns early when a particle crosses the outflow (the caller removes it), when
+the state stops being finite, or at ``t_stop``, so probes are sampled at exact times.
+
+Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
+viscous_factor, length, height, period, smoothing_interval.
+Flags (``flg``): viscous, laplacian, upstream wall, downstream wall, top wall, outflow.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .forces import continuity_and_gradient, momentum
+from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress
+from .neighbours import build_cells
+
+H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH = range(15)
+VISCOUS, LAPLACIAN, UPSTREAM, DOWNSTREAM, TOP, OUTFLOW = range(6)
+# counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound
+STEPS, SINCE, CLAMPS, LIM0 = 0, 1, 2, 3
+# float accumulators (``acc``): t, dt_last (0 once applied to the density), particle-steps,
+# fluid particle-steps, dt_min, dt_max, the last dt (for the log)
+T, DT_LAST, PSTEPS, FSTEPS, DTMIN, DTMAX, DT_LOG = range(7)
+DONE, OUTFLOW_CROSSED, NOT_FINITE = 0, 1, 2
+
+
+@njit(cache=True)
+def make_grid(X, Y, cell, period):
+    """Cell grid (x0, y0, sx, sy, ncx, ncy, period) covering all particles, cells >= cell."""
+    y0 = Y.min() - 1e-9
+    ncy = max(1, int(math.floor((Y.max() - y0) / cell)) + 1)
+    if period > 0.0:
+        ncx = max(3, int(math.floor(period / cell)))
+        return np.array([0.0, y0, period / ncx, cell, ncx, ncy, period])
+    x0 = X.min() - 1e-9
+    ncx = max(1, int(math.floor((X.max() - x0) / cell)) + 1)
+    return np.array([x0, y0, cell, cell, ncx, ncy, 0.0])
+
+
+@njit(cache=True)
+def near_flags(anchor, rects, reach):
+    """1 where an anchor lies within ``reach`` of an obstacle rectangle."""
+    out = np.zeros(anchor.shape[0], dtype=np.int8)
+    for i in range(anchor.shape[0]):
+        for k in range(rects.shape[0]):
+            if (rects[k, 0] - reach < anchor[i, 0] < rects[k, 2] + reach
+                    and anchor[i, 1] < rects[k, 3] + reach):
+                out[i] = 1
+    return out
+
+
+@njit(cache=True)
+def neighbourhood(x, y, u, v, rho, m, prm, segments, concave, convex, rects):
+    """Ghosts and combined arrays (fluid first), cell lists, obstacle pair-test data."""
+    nf = x.shape[0]
+    support = 2.0 * prm[H]
+    ng = count_and_fill_ghosts(x, y, nf, segments, concave, convex, support,
+                               np.empty((0, 9)), False)
+    gh = np.empty((ng, 9))
+    count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, gh, True)
+    n = nf + ng
+    X, Y, U, V = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    R, P, M = np.empty(n), np.empty(n), np.empty(n)
+    c2 = prm[C] * prm[C]
+    for i in range(nf):
+        X[i], Y[i], U[i], V[i], R[i], M[i] = x[i], y[i], u[i], v[i], rho[i], m[i]
+        P[i] = prm[P0] + c2 * (rho[i] - prm[RHO0])
+    ghost_state(gh, nf, X, Y, U, V, R, P, M, prm[GX], prm[GY], prm[RHO0], prm[P0], c2)
+    grid = make_grid(X, Y, support, prm[PERIOD])
+    cell_of, start, order = build_cells(X, Y, n, grid)
+    anchor = np.zeros((n, 2))
+    if rects.shape[0] > 0:
+        for i in range(nf):
+            anchor[i, 0], anchor[i, 1] = x[i], y[i]
+        for k in range(ng):
+            anchor[nf + k, 0], anchor[nf + k, 1] = gh[k, 7], gh[k, 8]
+        near = near_flags(anchor, rects, support)
+    else:
+        near = np.zeros(n, dtype=np.int8)
+    return gh, X, Y, U, V, R, P, M, grid, cell_of, start, order, anchor, near
+
+
+@njit(cache=True)
+def update_density(rho, rho_acc, drho, prm, cnt, acc):
+    """rho += dt_last d rho/dt, then every n steps the reset to the mean over those n steps."""
+    dt = acc[DT_LAST]
+    if dt <= 0.0:
+        return
+    for i in range(rho.shape[0]):
+        rho[i] += dt * drho[i]
+    k = int(prm[NSMOOTH])
+    if k > 1:
+        for i in range(rho.shape[0]):
+            rho_acc[i] += rho[i]
+        cnt[SINCE] += 1
+        if cnt[SINCE] == k:
+            for i in range(rho.shape[0]):
+                rho[i] = rho_acc[i] / k
+                rho_acc[i] = 0.0
+            cnt[SINCE] = 0
+    acc[DT_LAST] = 0.0
+
+
+@njit(cache=True, parallel=True, inline="always")
+def rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
+          cnt, acc):
+    """Steps 1-2: neighbourhood, pass 1, density update; fresh pressures of all particles."""
+    gh, X, Y, U, V, R, P, M, grid, cell_of, start, order, anchor, near = neighbourhood(
+        x, y, u, v, rho, m, prm, segments, concave, convex, rects)
+    nf, n = x.shape[0], X.shape[0]
+    drho, mu, grad = np.empty(nf), np.zeros(nf), np.empty((nf, 4))
+    txx, txy, tyy = np.zeros(n), np.zeros(n), np.zeros(n)
+    mu_big = continuity_and_gradient(nf, X, Y, U, V, R, M, prm[H], grid, cell_of, start, order,
+                                     near, anchor, rects, rheo, drho, grad, mu, txx, txy, tyy)
+    if acc[DT_LAST] > 0.0:
+        update_density(rho, rho_acc, drho, prm, cnt, acc)
+        c2 = prm[C] * prm[C]
+        for i in range(nf):
+            R[i] = rho[i]
+            P[i] = prm[P0] + c2 * (rho[i] - prm[RHO0])
+        ghost_state(gh, nf, X, Y, U, V, R, P, M, prm[GX], prm[GY], prm[RHO0], prm[P0], c2)
+    mu_all = np.empty(n)
+    for i in range(nf):
+        mu_all[i] = mu[i]
+    for k in range(gh.shape[0]):
+        mu_all[nf + k] = mu[int(gh[k, 2])]
+    if flg[VISCOUS] and not flg[LAPLACIAN]:
+        ghost_stress(gh, nf, grad, mu, txx, txy, tyy)
+    return X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, \
+        tyy, mu_big
+
+
+@njit(cache=True)
+def clamp(x, y, u, v, prm, flg, rects):
+    """Push particles that crossed a wall or entered an obstacle back out; returns the count."""
+    length, height = prm[LENGTH], prm[HEIGHT]
+    n = 0
+    for i in range(x.shape[0]):
+        moved = False
+        if y[i] < 0.0:
+            y[i] = -y[i]
+            v[i] = max(v[i], 0.0)
+            moved = True
+        if flg[TOP] and y[i] > height:
+            y[i] = 2 * height - y[i]
+            v[i] = min(v[i], 0.0)
+            moved = True
+        if flg[UPSTREAM] and x[i] < 0.0:
+            x[i] = -x[i]
+            u[i] = max(u[i], 0.0)
+            moved = True
+        if flg[DOWNSTREAM] and x[i] > length:
+            x[i] = 2 * length - x[i]
+            u[i] = min(u[i], 0.0)
+            moved = True
+        for k in range(rects.shape[0]):
+            x0, y0, x1, y1 = rects[k, 0], rects[k, 1], rects[k, 2], rects[k, 3]
+            if x0 < x[i] < x1 and y0 < y[i] < y1:
+                d_up, d_down, d_top = x[i] - x0, x1 - x[i], y1 - y[i]
+                if d_up <= d_down and d_up <= d_top:
+                    x[i] = x0 - d_up
+                    u[i] = min(u[i], 0.0)
+                elif d_down <= d_top:
+                    x[i] = x1 + d_down
+                    u[i] = max(u[i], 0.0)
+                else:
+                    y[i] = y1 + d_top
+                    v[i] = max(v[i], 0.0)
+                moved = True
+        if moved:
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def time_step(speed_max, accel_max, mu_big, rho_min, prm, viscous):
+    """min(cfl h / (c + |u|max), f sqrt(h / |a|max), f_nu rho h^2 / mu); binding index."""
+    h = prm[H]
+    dt = prm[CFL] * h / (prm[C] + speed_max)
+    k = 0
+    if accel_max > 0.0:
+        d = prm[FF] * math.sqrt(h / accel_max)
+        if d < dt:
+            dt, k = d, 1
+    if viscous and mu_big > 0.0:
+        d = prm[VF] * rho_min * h * h / mu_big
+        if d < dt:
+            dt, k = d, 2
+    return dt, k
+
+
+@njit(cache=True, parallel=True)
+def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
+              cnt, acc, t_stop, max_steps):
+    """Advance until ``t_stop``, ``max_steps`` steps, an outflow crossing or a non-finite state.
+
+    Returns (reason, number of ghosts at the last step).
+    """
+    nf = x.shape[0]
+    ng_last = 0
+    for it in range(max_steps):
+        X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, tyy, \
+            mu_big = rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave,
+                           convex, rects, cnt, acc)
+        n = X.shape[0]
+        ng_last = n - nf
+        dudt, dvdt = np.empty(nf), np.empty(nf)
+        momentum(nf, X, Y, U, V, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA], prm[ETA2],
+                 prm[GX], prm[GY], grid, cell_of, start, order, near, anchor, rects,
+                 flg[VISCOUS] != 0, flg[LAPLACIAN] != 0, mu_all, dudt, dvdt)
+        speed2 = 0.0
+        accel2 = 0.0
+        rho_min = prm[RHO0]
+        for i in range(nf):
+            speed2 = max(speed2, u[i] * u[i] + v[i] * v[i])
+            accel2 = max(accel2, dudt[i] * dudt[i] + dvdt[i] * dvdt[i])
+            rho_min = min(rho_min, rho[i])
+        if not (math.isfinite(speed2) and math.isfinite(accel2)):
+            return NOT_FINITE, ng_last
+        dt, k = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm,
+                          flg[VISCOUS] != 0)
+        last = False
+        if acc[T] + dt >= t_stop - 1e-12 * max(1.0, t_stop):
+            dt = t_stop - acc[T]
+            last = True
+        for i in range(nf):
+            u[i] += dt * dudt[i]
+            v[i] += dt * dvdt[i]
+            x[i] += dt * u[i]
+            y[i] += dt * v[i]
+        acc[T] = t_stop if last else acc[T] + dt
+        acc[DT_LAST] = dt
+        acc[PSTEPS] += n
+        acc[FSTEPS] += nf
+        if not last:  # the step cut short to land on t_stop says nothing about stability
+            acc[DTMIN] = min(acc[DTMIN], dt)
+            acc[DTMAX] = max(acc[DTMAX], dt)
+            cnt[LIM0 + k] += 1
+            acc[DT_LOG] = dt
+        cnt[STEPS] += 1
+        cnt[CLAMPS] += clamp(x, y, u, v, prm, flg, rects)
+        crossed = False
+        if prm[PERIOD] > 0.0:
+            for i in range(nf):
+                x[i] = x[i] % prm[PERIOD]
+        elif flg[OUTFLOW]:
+            for i in range(nf):
+                if x[i] > prm[LENGTH]:
+                    crossed = True
+        if crossed:
+            return OUTFLOW_CROSSED, ng_last
+        if last:
+            return DONE, ng_last
+    return DONE, ng_last
