@@ -1,0 +1,75 @@
+"""The flume (slope20_h5) at a coarse resolution past the impact: mass conserved exactly but for
+the outflow, no particle in the obstacle or below the bed, the window sees the impact; and the
+output layout of `compare run --code sph` (series.csv, run.json, VTK snapshots)."""
+import json
+
+import meshio
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.series import read_csv
+
+DX, T_END = 0.01, 0.6  # the VOF front reaches the obstacle (1 m) at 0.37 s
+
+
+@pytest.fixture(scope="module")
+def flume_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    rc = main(["run", "--case", "slope20_h5", "--code", "sph", "--dx", str(DX), "--t-end",
+               str(T_END), "--out", str(out), "--quiet", "--set", "run.snapshot_interval=0.3"])
+    assert rc == 0
+    return out / "slope20_h5" / "sph"
+
+
+def test_output_layout(flume_run):
+    meta = json.loads((flume_run / "run.json").read_text())
+    for key in ("case", "dx", "fluid_particles_initial", "ghost_particles_last", "steps",
+                "wall_time_s", "particle_steps_per_s", "binding_limit", "versions"):
+        assert key in meta, key
+    assert meta["binding_limit"] == "viscous"  # mu_max = 1000 Pa s: explicit viscous limit
+    assert meta["t_end"] == pytest.approx(T_END)
+    final = meshio.read(flume_run / "final.vtu")
+    for field in ("pressure", "velocity", "density", "viscosity"):
+        assert field in final.point_data
+    assert len(final.points) == meta["fluid_particles_final"]
+    assert (flume_run / "snapshots.pvd").exists()
+    assert len(list((flume_run / "snapshots").glob("*.vtu"))) == 3  # t = 0, 0.3, 0.6
+
+
+def test_mass_and_walls(flume_run):
+    meta = json.loads((flume_run / "run.json").read_text())
+    assert meta["mass_final"] + meta["mass_out"] == pytest.approx(meta["mass_initial"],
+                                                                  rel=1e-12)
+    pts = meshio.read(flume_run / "final.vtu").points
+    x, y = pts[:, 0], pts[:, 1]
+    assert y.min() >= 0.0
+    inside = (x > 1.0) & (x < 1.01) & (y < 0.05)
+    assert not inside.any()
+    # the guard that pushes particles back out of walls must stay a rare event
+    assert meta["clamped"] < 1e-3 * meta["steps"] * meta["fluid_particles_initial"]
+
+
+def test_series_has_every_probe(flume_run):
+    s = read_csv(flume_run / "series.csv")
+    keys = set(s.keys())
+    for probe in ("X1", "X2", "X3"):
+        for q in ("depth", "discharge", "velocity", "momentum", "integrated_momentum",
+                  "kinetic_energy"):
+            assert (q, probe) in keys
+    for q in ("pressure_max", "pressure_mean", "force", "impulse", "first_contact"):
+        assert (q, "obstacle") in keys
+    assert ("front", "bed") in keys and ("depth", "upstream") in keys
+
+
+def test_impact_is_seen(flume_run):
+    s = read_csv(flume_run / "series.csv")
+    t, front = s.get("front", "bed")
+    assert front[0] == pytest.approx(0.45)  # last particle centre 0.45 - dx/2, plus dx/2
+    assert front[-1] > 1.0 and np.all(np.diff(front) > -0.05)
+    contact = s.get("first_contact", "obstacle")[1]
+    assert len(contact) == 1 and 0.2 < contact[0] < T_END
+    tp, pmax = s.get("pressure_max", "obstacle")
+    assert pmax[tp < contact[0]].max() == 0.0 and pmax.max() > 500.0
+    tf, force = s.get("force", "obstacle")
+    assert force.max() > 0.0

@@ -1,0 +1,31 @@
+"""Tank at rest (case ``hydrostatic``): P = rho g (H - y) within 2 % away from the free
+surface after settling, and the particles stay put."""
+import numpy as np
+import pytest
+
+from sph_util import run_named
+
+H, RHO, G = 0.1, 1000.0, 9.81
+
+
+@pytest.fixture(scope="module")
+def tank():
+    return run_named("hydrostatic", {"run.t_end": 0.4}, with_probes=False)
+
+
+def test_pressure_is_hydrostatic(tank):
+    solver, res = tank
+    dx = solver.scene.numerics.dx
+    deep = res.y < H - 3 * dx  # the kernel is truncated within ~2h of the free surface
+    ref = RHO * G * (H - res.y[deep])
+    err = np.abs(res.p[deep] - ref) / ref
+    assert err.max() < 0.02, err.max()
+
+
+def test_particles_stay_put(tank):
+    solver, res = tank
+    dx = solver.scene.numerics.dx
+    moved = np.hypot(res.x - solver.scene.x, res.y - solver.scene.y)
+    assert moved.max() < 0.1 * dx, moved.max()
+    assert np.hypot(res.u, res.v).max() < 1e-3
+    assert res.clamped == 0
