@@ -1,0 +1,201 @@
+"""Stored baselines: ``compare/baselines/<case>/<code>/{series.csv, run.json, baseline.json}``.
+
+A baseline is keyed by a hash of what determines its results:
+
+- VOF (``foam``): the physical sections and ``[foam]``, never ``[sph]``; plus the OpenFOAM
+  version, checked separately so the message can say which of the two differs;
+- SPH (``sph``): the physical sections and ``[sph]``.
+
+Keys leave out what does not change a result: ``run.snapshot_interval`` (field dumps),
+``foam.ranks`` and ``foam.write_interval`` (how a run is executed and how often full fields are
+written), ``sph.threads``, and for the VOF side ``run.t_end``: a baseline run longer than the
+run it is compared with serves it over the common time (the comparison says so).
+
+The key is recomputed from the ``case_toml`` the adapters record in ``run.json``, so baselines
+stored by another tool (``compare.foam_baselines``) are checked the same way. A baseline is
+replaced atomically: the new folder is written beside the old one and renamed into place, so a
+reader finds the old complete baseline or the new complete one.
+"""
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .case import PHYSICAL_SECTIONS, Case, CaseError, loads
+from .series import Series, read_csv, read_json, write_json
+
+BASELINES = Path(__file__).parent / "baselines"
+CODES = ("sph", "foam")
+IGNORED = {"run": ("snapshot_interval",), "foam": ("ranks", "write_interval"),
+           "sph": ("threads",)}
+IGNORED_FOAM_ONLY = {"run": ("t_end",)}
+
+
+class BaselineError(CaseError):
+    """A baseline that is missing or was made with another case (one line, exit 2)."""
+
+
+def _keyed(case: Case, code: str) -> dict[str, dict[str, Any]]:
+    """The sections (and keys) a baseline of ``code`` is keyed on."""
+    if code not in CODES:
+        raise CaseError(f"unknown code {code!r} (known: {', '.join(CODES)})")
+    out = {}
+    for sec in PHYSICAL_SECTIONS + (code,):
+        drop = set(IGNORED.get(sec, ())) | (set(IGNORED_FOAM_ONLY.get(sec, ()))
+                                            if code == "foam" else set())
+        out[sec] = {k: v for k, v in case.data[sec].items() if k not in drop}
+    return out
+
+
+def key(case: Case, code: str) -> str:
+    """The baseline key of a case for one code (16 hex digits)."""
+    blob = json.dumps(_keyed(case, code), sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def differences(a: Case, b: Case, code: str, limit: int = 4) -> str:
+    """The first keyed values that differ between two cases, as ``sec.key a != b``."""
+    ka, kb = _keyed(a, code), _keyed(b, code)
+    diffs = [f"{s}.{k} {ka[s].get(k)!r} != {kb[s].get(k)!r}"
+             for s in ka for k in sorted(set(ka[s]) | set(kb[s]))
+             if ka[s].get(k) != kb[s].get(k)]
+    more = f" (+{len(diffs) - limit} more)" if len(diffs) > limit else ""
+    return "; ".join(diffs[:limit]) + more
+
+
+@dataclass
+class Baseline:
+    """A loaded baseline: its folder, series, run metadata and the case it was made with."""
+
+    path: Path
+    code: str
+    series: Series
+    meta: dict[str, Any]
+    case: Case
+
+    @property
+    def t_end(self) -> float:
+        return float(self.meta.get("t_end", self.case.run.t_end))
+
+
+def folder(case_name: str, code: str, root: Path | None = None) -> Path:
+    return (root or BASELINES) / case_name / code
+
+
+def _stored_case(run_json: dict[str, Any], where: Path) -> Case:
+    text = run_json.get("case_toml")
+    if not text:
+        raise BaselineError(f"baseline {where} has no case_toml in run.json: cannot check it")
+    try:
+        return loads(text, source=str(where / "run.json"))
+    except CaseError as e:
+        raise BaselineError(f"baseline {where}: its case no longer validates ({e})") from None
+
+
+def load(case: Case, code: str, root: Path | None = None,
+         openfoam_version: str | None = None) -> Baseline:
+    """The stored baseline of ``case`` for ``code``, checked against the case.
+
+    Parameters
+    ----------
+    case : Case
+        The case to compare with (its name selects the folder).
+    code : {"sph", "foam"}
+    root : Path, optional
+        Baseline store (default ``compare/baselines``).
+    openfoam_version : str, optional
+        The installed OpenFOAM version; a VOF baseline made with another version is refused.
+        None (OpenFOAM not installed): the version cannot be checked and is not.
+
+    Raises
+    ------
+    BaselineError
+        Missing, unreadable, or made with another case definition or OpenFOAM version.
+    """
+    where = folder(case.name, code, root)
+    if not (where / "run.json").is_file() or not (where / "series.csv").is_file():
+        raise BaselineError(f"no {code} baseline for {case.name} in {where} "
+                            f"(run `compare baseline update --case {case.name} --code {code}`)")
+    try:
+        meta = read_json(where / "run.json")
+        series = read_csv(where / "series.csv")
+    except (OSError, ValueError) as e:
+        raise BaselineError(f"baseline {where} cannot be read: {e}") from None
+    stored = _stored_case(meta, where)
+    if key(stored, code) != key(case, code):
+        raise BaselineError(f"the {code} baseline of {case.name} was made with another case "
+                            f"definition: {differences(stored, case, code)} "
+                            f"(baseline != this run)")
+    made = meta.get("openfoam_version")
+    if code == "foam" and openfoam_version and made and made != openfoam_version:
+        raise BaselineError(f"the foam baseline of {case.name} was made with OpenFOAM {made}, "
+                            f"this machine has {openfoam_version} (use --fresh to rerun)")
+    return Baseline(where, code, series, meta, stored)
+
+
+def store(case: Case, code: str, run_dir: Path, overrides: dict[str, Any] | None = None,
+          root: Path | None = None) -> Path:
+    """Copy a finished run (``series.csv``, ``run.json``) into the store, atomically.
+
+    ``baseline.json`` records the key, the overrides of the named case it was made with (so
+    ``compare regress`` can rebuild it), the time and the source folder.
+    """
+    run_dir = Path(run_dir)
+    meta = read_json(run_dir / "run.json")
+    if meta.get("code") != code:
+        raise BaselineError(f"{run_dir} holds a {meta.get('code')} run, not {code}")
+    made = _stored_case(meta, run_dir)
+    if key(made, code) != key(case, code):
+        raise BaselineError(f"{run_dir} was run with another case definition: "
+                            f"{differences(made, case, code)}")
+    dest = folder(case.name, code, root)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.parent / f".{code}.new-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    try:
+        shutil.copy2(run_dir / "series.csv", tmp / "series.csv")
+        shutil.copy2(run_dir / "run.json", tmp / "run.json")
+        write_json(tmp / "baseline.json", {
+            "case": case.name, "code": code, "key": key(case, code),
+            "overrides": overrides or {}, "t_end": meta.get("t_end"),
+            "openfoam_version": meta.get("openfoam_version"),
+            "stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+            "source": str(run_dir.resolve())})
+        replace_dir(tmp, dest)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return dest
+
+
+def replace_dir(new: Path, dest: Path) -> None:
+    """Put the complete folder ``new`` in place of ``dest`` by renames.
+
+    The old folder is renamed aside, the new one renamed in, the old one removed; if the
+    second rename fails the old folder is put back. A reader sees the old or the new folder
+    whole (or, for an instant between the two renames, none).
+    """
+    new, dest = Path(new), Path(dest)
+    old = dest.parent / f".{dest.name}.old-{os.getpid()}"
+    shutil.rmtree(old, ignore_errors=True)
+    if dest.exists():
+        os.rename(dest, old)
+    try:
+        os.rename(new, dest)
+    except BaseException:
+        if old.exists() and not dest.exists():
+            os.rename(old, dest)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def overrides_of(path: Path) -> dict[str, Any]:
+    """The named-case overrides a baseline was stored with (empty when unknown)."""
+    p = Path(path) / "baseline.json"
+    return read_json(p).get("overrides", {}) if p.is_file() else {}

@@ -1,0 +1,371 @@
+"""The cross-code verification report of one run folder ``<out>/<case>/``.
+
+Reads ``sph/`` and ``foam/`` (each ``series.csv`` + ``run.json``; the VOF side may be a copy of
+a stored baseline), computes the metrics, and writes ``report/``: ``index.html`` (self-contained,
+PNGs embedded as base64), ``report.md`` (the Markdown twin, linking the PNG files beside it),
+the PNGs and ``metrics.json``. The folder is replaced as a whole (see
+:func:`compare.baseline.replace_dir`), so a reader never sees half a report.
+"""
+from __future__ import annotations
+
+import base64
+import csv
+import datetime as dt
+import html
+import math
+import os
+import shutil
+import xml.etree.ElementTree as ET
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import plots
+from .baseline import replace_dir
+from .case import Case, loads
+from .experiments import martin_moyce_errors
+from .metrics import FILTER_WINDOW, Comparison, compare, load_tolerances
+from .series import Series, read_csv, read_json, write_json
+
+CODES = ("sph", "foam")
+NAMES = {"sph": "SPH", "foam": "VOF (interFoam)"}
+MAX_SNAPSHOTS = 4
+
+
+class Run:
+    """One code's results in a run folder."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.series: Series = read_csv(self.path / "series.csv")
+        self.meta: dict[str, Any] = read_json(self.path / "run.json")
+        self.case: Case = loads(self.meta["case_toml"], source=str(self.path / "run.json"))
+
+
+def load_runs(case_dir: Path) -> dict[str, Run]:
+    """The codes present in ``case_dir`` (a folder with ``run.json`` and ``series.csv``)."""
+    return {c: Run(case_dir / c) for c in CODES
+            if (case_dir / c / "run.json").is_file() and (case_dir / c / "series.csv").is_file()}
+
+
+def render(case_dir: Path, sph_h0: Series | None = None, foam_h0: Series | None = None,
+           h0_notes: str = "") -> dict[str, Any]:
+    """Write ``<case_dir>/report/`` and return the metrics document (also metrics.json).
+
+    Parameters
+    ----------
+    case_dir : Path
+        ``<out>/<case>`` holding ``sph/`` and/or ``foam/``.
+    sph_h0, foam_h0 : Series, optional
+        The reference flows (h0) of each code, for the peak ratios and the design summary.
+    h0_notes : str
+        Where the reference flows came from (or why they are missing), shown in the report.
+    """
+    case_dir = Path(case_dir)
+    runs = load_runs(case_dir)
+    if not runs:
+        raise FileNotFoundError(f"{case_dir} holds no sph/ or foam/ run (series.csv + run.json)")
+    case = (runs.get("sph") or runs["foam"]).case
+    comp: Comparison | None = None
+    if len(runs) == 2:
+        comp = compare(runs["sph"].series, runs["foam"].series, case,
+                       load_tolerances("cross"), sph_h0, foam_h0)
+    doc: dict[str, Any] = {
+        "case": case.name, "generated_utc": _now(),
+        "codes": {c: _run_summary(r) for c, r in runs.items()},
+        "comparison": comp.as_dict() if comp else None,
+        "verdict": _overall(comp), "h0": h0_notes,
+        "experiment": _experiment(runs, case)}
+    tmp = case_dir / f".report.new-{os.getpid()}"
+    tmp.mkdir(parents=True, exist_ok=False)
+    try:
+        figs = _figures(runs, case, tmp)
+        write_json(tmp / "metrics.json", doc)
+        sections = _sections(runs, case, comp, doc)
+        (tmp / "report.md").write_text(_markdown(case, sections, figs), encoding="utf-8")
+        (tmp / "index.html").write_text(_html(case, sections, figs, tmp), encoding="utf-8")
+        replace_dir(tmp, case_dir / "report")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return doc
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def _overall(comp: Comparison | None) -> str:
+    if comp is None:
+        return "no comparison (one code only)"
+    failed = comp.failed()
+    n_pass = sum(m.verdict == "pass" for m in comp.metrics)
+    return (f"{len(failed)} failed, {n_pass} passed" +
+            (f": {', '.join(m.name for m in failed)}" if failed else ""))
+
+
+def _run_summary(r: Run) -> dict[str, Any]:
+    m = r.meta
+    keys = ("code", "dx", "t_end", "wall_time_s", "steps", "fluid_particles_initial",
+            "fluid_particles_final", "ghost_particles_last", "cells", "ranks", "threads",
+            "binding_limit", "particle_steps_per_s", "openfoam_version", "foamlib_version",
+            "versions", "from_baseline")
+    return {k: m[k] for k in keys if k in m}
+
+
+def _experiment(runs: dict[str, Run], case: Case) -> dict[str, Any] | None:
+    if case.name != "dambreak_water":
+        return None
+    out = {}
+    for c, r in runs.items():
+        try:
+            out[c] = martin_moyce_errors(r.series, r.case)
+        except ValueError as e:
+            out[c] = {"error": str(e)}
+    return out
+
+
+# --------------------------------------------------------------------------- figures
+def _figures(runs: dict[str, Run], case: Case, dest: Path) -> list[tuple[str, str]]:
+    """Render all PNGs into ``dest``; returns (file name, caption) pairs."""
+    s = {c: r.series for c, r in runs.items()}
+    out = []
+
+    def add(fig, name, caption):
+        if fig is not None:
+            plots.save(fig, dest / name)
+            out.append((name, caption))
+
+    add(plots.front(s, case), "front.png", "Front position (largest x of the fluid body "
+        "within 2 cm of the bed)." + (" Circles: Martin & Moyce (1952)."
+                                      if case.name == "dambreak_water" else ""))
+    if case.sensors.x:
+        add(plots.per_sensor(s, case, "depth", "depth (m)", "flow depth at the sensors"),
+            "depth.png", "Flow depth (integral of the fluid fraction along the bed normal).")
+        add(plots.per_sensor(s, case, "momentum", "kg/(m s)", "momentum at the sensors"),
+            "momentum.png", "Momentum through each sensor (mud density times discharge).")
+        add(plots.integrated_momentum(s, case), "integrated_momentum.png",
+            "Integrated momentum (time integral of the momentum, the paper's Table 1 "
+            "quantity).")
+    if any(len(x.get("pressure_max", "obstacle")[0]) for x in s.values()):
+        add(plots.obstacle(s, case, FILTER_WINDOW), "obstacle.png",
+            f"Obstacle window: raw maximum pressure (pale) and its {FILTER_WINDOW * 1e3:g} ms "
+            "moving average (thick); zoom on the rise; force on the upstream face.")
+    for k, (t, fig) in enumerate(_snapshots(runs, case)):
+        add(fig, f"snapshot_{k}.png", f"t = {t:.3g} s: SPH particles coloured by pressure "
+            "over the VOF free surface where available.")
+    return out
+
+
+def _snapshots(runs: dict[str, Run], case: Case):
+    """(time, figure) of up to MAX_SNAPSHOTS SPH particle states, the last being final.vtu."""
+    sph = runs.get("sph")
+    foam = runs.get("foam")
+    vof = None
+    if foam is not None and (foam.path / "final_alpha.npz").is_file():
+        with np.load(foam.path / "final_alpha.npz") as z:
+            vof = {k: z[k] for k in z.files}
+    items: list[tuple[float, Path | None]] = []
+    if sph is not None:
+        items = _pvd(sph.path)
+        if (sph.path / "final.vtu").is_file():
+            items.append((float(sph.meta.get("t_end", case.run.t_end)), sph.path / "final.vtu"))
+    elif vof is not None:
+        items = [(float(vof["time"]), None)]
+    if len(items) > MAX_SNAPSHOTS:
+        pick = np.unique(np.linspace(0, len(items) - 1, MAX_SNAPSHOTS).round().astype(int))
+        items = [items[i] for i in pick]
+    for t, path in items:
+        yield t, plots.snapshot(case, _read_vtu(path) if path else None, t, vof,
+                                foam.series if foam else None)
+
+
+def _pvd(sph_dir: Path) -> list[tuple[float, Path]]:
+    pvd = sph_dir / "snapshots.pvd"
+    if not pvd.is_file():
+        return []
+    root = ET.parse(pvd).getroot()
+    return [(float(d.get("timestep")), sph_dir / d.get("file")) for d in root.iter("DataSet")
+            if (sph_dir / d.get("file")).is_file()]
+
+
+def _read_vtu(path: Path) -> dict[str, np.ndarray]:
+    import meshio
+    m = meshio.read(path)
+    return {"x": m.points[:, 0], "y": m.points[:, 1],
+            "pressure": np.asarray(m.point_data["pressure"], float)}
+
+
+# --------------------------------------------------------------------------- text
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else f"{v:.4g}"
+    return str(v)
+
+
+def _sections(runs: dict[str, Run], case: Case, comp: Comparison | None,
+              doc: dict[str, Any]) -> list[tuple[str, list[str], list[list[str]], str]]:
+    """(title, table header, table rows, paragraph) of each text section."""
+    out = []
+    out.append(("Verdict", [], [], doc["verdict"] + ". " + (
+        "Only metrics both codes resolve are gated; rise times are reported, never gated "
+        "(interFoam's time step at 5 mm exceeds the SPH acoustic rise, and an incompressible "
+        "solver has no acoustic rise)." if comp else "")))
+    out.append(("Case", ["section", "values"],
+                [[sec, ", ".join(f"{k} = {_fmt(v)}" for k, v in case.data[sec].items())]
+                 for sec in ("flume", "reservoir", "obstacle", "sensors", "fluid", "run")], ""))
+    out.append(("Parameter mapping", ["code", "parameter", "value"], _mapping(runs, case), ""))
+    out.append(("Runs", ["", *[NAMES[c] for c in runs]], _runs_table(runs), ""))
+    if comp is not None:
+        ctx = comp.context
+        al = ctx["alignments"]["arrival"]
+        para = (f"Common time {ctx['t_common'][0]:.3g}-{ctx['t_common'][1]:.3g} s "
+                f"(SPH to {ctx['t_end_run']:.3g} s, VOF to {ctx['t_end_reference']:.3g} s; "
+                f"T_max = {ctx['T_max']:.3g} s); front compared until "
+                f"{ctx['front_until']:.3g} s. Arrival alignment: " +
+                (f"SPH shifted by {al['offset_s']:+.4f} s." if al["offset_s"] is not None
+                 else f"not available ({al['reason']})."))
+        rows = [[m.name, _fmt(m.value), _fmt(m.reference), _fmt(m.diff) +
+                 (" (at least)" if m.lower_bound else ""), _fmt(m.tolerance), m.verdict,
+                 m.unit, m.note] for m in comp.metrics]
+        out.append(("Metrics (SPH against VOF)", ["metric", "SPH", "VOF", "diff", "tolerance",
+                                                  "verdict", "unit", "note"], rows, para))
+        out.append(("Design summary", ["code", "peak (Pa)", "P_ref (Pa)", "P_th (Pa)",
+                                       "k = P/(rho g h)", "alpha = P/(rho U^2)"],
+                    _design(comp, case), _design_text(case, doc)))
+    if doc.get("experiment"):
+        rows = [[NAMES[c], *(_fmt(e.get(k)) for k in ("front_rms_raw", "front_rms_shifted",
+                                                      "front_offset_T", "height_rms"))]
+                for c, e in doc["experiment"].items()]
+        out.append(("Martin & Moyce (1952)", ["code", "front RMS raw", "front RMS shifted",
+                                              "offset dT", "height RMS (tau<=2)"], rows,
+                    "Criteria (issue 2): front within 5 % RMS after one offset dT <= 0.3; "
+                    "height within 3 % RMS with no shift."))
+    return out
+
+
+def _mapping(runs: dict[str, Run], case: Case) -> list[list[str]]:
+    fu = case.fluid
+    rows = [["both", "apparent viscosity",
+             "mu = min(K gammadot^(n-1) + tau_c / gammadot, mu_max)"]]
+    if "sph" in runs:
+        s = runs["sph"].case.sph
+        rows += [["SPH", "dx, h", f"{s.dx:g} m, {s.h_factor:g} dx"],
+                 ["SPH", "sound speed, smoothing", f"{s.sound_speed:g} m/s, every "
+                  f"{s.smoothing_interval} steps"],
+                 ["SPH", "rheology (dynamic)", f"K = {fu.consistency:g} Pa s^n, "
+                  f"tau_c = {fu.yield_stress:g} Pa, n = {fu.index:g}, "
+                  f"mu_max = {fu.viscosity_max:g} Pa s"]]
+    if "foam" in runs:
+        for k, v in runs["foam"].meta.get("mapping", {}).items():
+            rows.append(["VOF", k, v])
+        f = runs["foam"].case.foam
+        rows.append(["VOF", "mesh, maxCo", f"{f.dx:g} m cells, {f.max_co:g}"])
+    return rows
+
+
+def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
+    labels = [("dx", "resolution (m)"), ("t_end", "simulated time (s)"),
+              ("wall_time_s", "wall time (s)"), ("steps", "time steps"),
+              ("fluid_particles_initial", "fluid particles"), ("cells", "cells"),
+              ("ranks", "MPI ranks"), ("threads", "threads"),
+              ("binding_limit", "binding time-step limit"),
+              ("openfoam_version", "OpenFOAM"), ("versions", "Python packages"),
+              ("from_baseline", "taken from baseline")]
+    rows = []
+    for key_, label in labels:
+        vals = [runs[c].meta.get(key_) for c in runs]
+        if any(v is not None for v in vals):
+            rows.append([label, *(_fmt(v if not isinstance(v, dict) else ", ".join(
+                f"{a} {b}" for a, b in v.items())) for v in vals)])
+    return rows
+
+
+def _design(comp: Comparison, case: Case) -> list[list[str]]:
+    by = comp.by_name()
+    pk = by.get("pressure.peak_filtered")
+    refs = comp.context.get("reference_flow", {})
+    g_n = abs(case.gravity_vector[1])
+    rows = []
+    for side, code in (("run", "SPH"), ("reference", "VOF")):
+        peak = getattr(pk, "value" if side == "run" else "reference", None) if pk else None
+        rf = refs.get(side, {})
+        k = peak / (case.fluid.density * g_n * rf["h"]) if peak and rf.get("h") else None
+        a = peak / rf["P_th"] if peak and rf.get("P_th") else None
+        rows.append([code, _fmt(peak), _fmt(rf.get("P_ref")), _fmt(rf.get("P_th")), _fmt(k),
+                     _fmt(a)])
+    return rows
+
+
+def paper_row(case: Case) -> dict[str, float]:
+    """The paper's Table 2 ratios for this slope and obstacle height (empty if none)."""
+    text = resources.files("compare.data").joinpath("laigle2007_tables.csv").read_text()
+    rows = csv.DictReader(ln for ln in text.splitlines() if not ln.startswith("#"))
+    h_cm = round(case.obstacle.height * 100)
+    return {r["table"]: float(r["value"]) for r in rows
+            if r["table"].startswith("table2") and float(r["slope_percent"]) ==
+            case.flume.slope_percent and int(r["obstacle_height_cm"]) == h_cm}
+
+
+def _design_text(case: Case, doc: dict[str, Any]) -> str:
+    paper = paper_row(case)
+    ptxt = (f" The paper (SPH) gives peak / P_ref = {paper['table2_ref']:g} and peak / P_th = "
+            f"{paper['table2_th']:g} for this slope and obstacle." if paper else "")
+    return ("Peak = filtered peak of the window maximum. k = P / (rho g cos(theta) h) with h "
+            "the peak depth of the reference flow (h0) at X1, and alpha = P / (rho U^2) with U "
+            "its velocity at X1 at peak discharge (the probes have no section at the obstacle; "
+            "X1 is the nearest). Engineers design with safety coefficients of 2-5 on such "
+            "estimates (Laigle et al. 2007): a k or alpha above the coefficient in use means "
+            f"the hydrostatic or dynamic formula underestimates the load.{ptxt} Reference "
+            f"flows: {doc.get('h0') or 'none found'}.")
+
+
+def _table_md(header: list[str], rows: list[list[str]]) -> str:
+    if not header:
+        return ""
+    esc = [[c.replace("|", "\\|") for c in r] for r in rows]
+    return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] +
+                     ["| " + " | ".join(r) + " |" for r in esc]) + "\n"
+
+
+def _markdown(case: Case, sections, figs) -> str:
+    parts = [f"# Cross-code verification: {case.name}\n",
+             f"{case.data['case']['description']}. Generated {_now()}.\n"]
+    for title, header, rows, para in sections:
+        parts.append(f"## {title}\n")
+        if para:
+            parts.append(para + "\n")
+        parts.append(_table_md(header, rows))
+    parts.append("## Figures\n")
+    parts += [f"![{cap}]({name})\n\n{cap}\n" for name, cap in figs]
+    return "\n".join(parts)
+
+
+def _html(case: Case, sections, figs, folder: Path) -> str:
+    e = html.escape
+    body = [f"<h1>Cross-code verification: {e(case.name)}</h1>",
+            f"<p>{e(case.data['case']['description'])}. Generated {_now()}.</p>"]
+    for title, header, rows, para in sections:
+        body.append(f"<h2>{e(title)}</h2>")
+        if para:
+            body.append(f"<p>{e(para)}</p>")
+        if header:
+            body.append("<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>")
+            for r in rows:
+                cls = f' class="{r[5]}"' if len(r) > 5 and r[5] in ("pass", "fail") else ""
+                body.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>")
+            body.append("</table>")
+    body.append("<h2>Figures</h2>")
+    for name, cap in figs:
+        data = base64.b64encode((folder / name).read_bytes()).decode()
+        body.append(f'<figure><img alt="{e(cap)}" src="data:image/png;base64,{data}">'
+                    f"<figcaption>{e(cap)}</figcaption></figure>")
+    style = ("body{font-family:sans-serif;max-width:1000px;margin:auto;padding:1em}"
+             "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #ccc;"
+             "padding:2px 6px;text-align:left}tr.fail td{background:#fdd}"
+             "tr.pass td{background:#dfd}img{max-width:100%}")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(case.name)}</title>"
+            f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n")
