@@ -30,7 +30,8 @@ from typing import Any
 from .case import PHYSICAL_SECTIONS, Case, CaseError, loads
 from .series import Series, read_csv, read_json, write_json
 
-BASELINES = Path(__file__).parent / "baselines"
+# the store; COMPARE_BASELINES points elsewhere (a scratch store for trials and tests)
+BASELINES = Path(os.environ.get("COMPARE_BASELINES") or Path(__file__).parent / "baselines")
 CODES = ("sph", "foam")
 IGNORED = {"run": ("snapshot_interval",), "foam": ("ranks", "write_interval"),
            "sph": ("threads",)}

@@ -1,7 +1,12 @@
-"""Command line: ``compare cases``, ``compare run``.
+"""Command line: ``compare cases``, ``compare run``, ``compare report``, ``compare baseline
+update``, ``compare regress``.
 
-Every bad input (case file, option, geometry, missing OpenFOAM) ends with one line on stderr and
-exit status 2, before anything is written.
+``compare run`` without ``--code`` is the comparison: SPH runs, the VOF side comes from the
+stored baseline when it matches the case (``--fresh``: rerun OpenFOAM), then the report is
+written. ``--code sph|foam|both`` runs codes alone. Every bad input (case file, option,
+geometry, missing OpenFOAM, missing or mismatched baseline, an existing result) ends with one
+line on stderr and exit status 2, before anything is written. ``compare regress`` exits 1 on a
+regression.
 """
 from __future__ import annotations
 
@@ -41,8 +46,12 @@ def build_parser() -> argparse.ArgumentParser:
     # string object (as in main(["run", "--case", "slope20_h5", ...]) called from Python)
     src.add_argument("--case", default=None, help=f"named case (default {DEFAULT_CASE})")
     src.add_argument("--case-file", type=Path, help="your own case TOML")
-    r.add_argument("--code", choices=CODES + ("both",), default="sph")
-    r.add_argument("--dx", type=float, help="resolution of each code run (m)")
+    r.add_argument("--code", choices=CODES + ("both",), default=None,
+                   help="run one code alone (default: compare SPH with the VOF baseline)")
+    r.add_argument("--fresh", action="store_true",
+                   help="compare: rerun OpenFOAM instead of using its stored baseline")
+    r.add_argument("--dx", type=float, help="resolution of each code run (m); when the VOF "
+                   "side comes from its baseline, the SPH spacing only")
     r.add_argument("--t-end", type=float, help="simulated time (s)")
     r.add_argument("--np", type=int, dest="ranks", help="MPI ranks for OpenFOAM")
     r.add_argument("--out", type=Path, default=Path("runs"), help="output folder (default runs)")
@@ -51,15 +60,37 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace an existing result")
     r.add_argument("--resume", action="store_true", help="continue an interrupted run")
     r.add_argument("--quiet", action="store_true", help="no progress line")
+
+    rep = sub.add_parser("report", help="re-render the report of an existing run folder")
+    rep.add_argument("dir", type=Path, help="<out>/<case> folder holding sph/ and/or foam/")
+
+    b = sub.add_parser("baseline", help="manage stored baselines")
+    bsub = b.add_subparsers(dest="action", parser_class=_Parser)
+    bu = bsub.add_parser("update", help="run a case (or take a finished run) and store it")
+    bu.add_argument("--case", required=True, help="named case")
+    bu.add_argument("--code", choices=CODES, default="sph")
+    bu.add_argument("--from", dest="from_dir", type=Path,
+                    help="store this finished run folder (<out>/<case>/<code>) instead")
+    bu.add_argument("--dx", type=float, help="resolution of the code (m)")
+    bu.add_argument("--t-end", type=float, help="simulated time (s)")
+    bu.add_argument("--np", type=int, dest="ranks", help="MPI ranks for OpenFOAM")
+    bu.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    bu.add_argument("--quiet", action="store_true", help="no progress line")
+
+    g = sub.add_parser("regress", help="rerun SPH baselines and compare (exit 1 on regression)")
+    g.add_argument("--case", action="append", default=[], help="named case (repeatable; "
+                   "default: every case with an SPH baseline)")
+    g.add_argument("--work", type=Path, help="folder for the reruns (default: a temporary one)")
+    g.add_argument("--quiet", action="store_true", help="no progress line")
     return p
 
 
-def resolve_case(args: argparse.Namespace) -> Case:
-    """The case named or given, with --dx, --t-end, --np and --set applied."""
+def overrides_of(args: argparse.Namespace, codes: tuple[str, ...] = CODES) -> dict[str, Any]:
+    """The dotted-key overrides of --dx (for ``codes``), --t-end, --np and --set."""
     overrides: dict[str, Any] = {}
     if getattr(args, "dx", None) is not None:
-        overrides["sph.dx"] = args.dx
-        overrides["foam.dx"] = args.dx
+        for code in codes:
+            overrides[f"{code}.dx"] = args.dx
     if getattr(args, "t_end", None) is not None:
         overrides["run.t_end"] = args.t_end
     if getattr(args, "ranks", None) is not None:
@@ -67,6 +98,12 @@ def resolve_case(args: argparse.Namespace) -> Case:
     for item in args.set:
         key, value = parse_override(item)
         overrides[key] = value
+    return overrides
+
+
+def resolve_case(args: argparse.Namespace, dx_codes: tuple[str, ...] = CODES) -> Case:
+    """The case named or given, with --dx (for ``dx_codes``), --t-end, --np and --set."""
+    overrides = overrides_of(args, dx_codes)
     if args.case_file is not None:
         return load(args.case_file, overrides)
     return cases.get(args.case if args.case is not None else DEFAULT_CASE, overrides)
@@ -113,6 +150,10 @@ def cmd_cases(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if args.code is None:
+        return cmd_compare(args)
+    if args.fresh:
+        raise UsageError("--fresh applies to the comparison (no --code)")
     case = resolve_case(args)
     codes = CODES if args.code == "both" else (args.code,)
     root = args.out / _safe_name(case.name)
@@ -126,6 +167,65 @@ def cmd_run(args: argparse.Namespace) -> int:
         meta = runner(case, root / code, progress=not args.quiet, resume=args.resume)
         print(f"{code}: {case.name} done in {meta['wall_time_s']:.1f} s -> {root / code}")
     return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .pipeline import compare_case
+    # the VOF side comes from its baseline unless --fresh: --dx then sets the SPH spacing only
+    case = resolve_case(args, CODES if args.fresh else ("sph",))
+    root = args.out / _safe_name(case.name)
+    for part in ("sph", "foam", "report"):
+        _check_writable(root / part)
+        done = (root / part / "run.json").exists() or (part == "report" and
+                                                        (root / part).exists())
+        if done and not (args.force or args.resume):
+            raise CaseError(f"{root / part} already holds a result (use --force to replace "
+                            "it or --resume to continue)")
+    return compare_case(case, root, fresh=args.fresh, progress=not args.quiet,
+                        resume=args.resume)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .pipeline import render_report
+    d = args.dir
+    if not d.is_dir():
+        raise CaseError(f"{d} is not a run folder")
+    doc = render_report(d)
+    print(f"report: {d / 'report' / 'index.html'} ({doc['verdict']})")
+    return 0
+
+
+def cmd_baseline(args: argparse.Namespace) -> int:
+    from .pipeline import update_baseline
+    if args.action != "update":
+        raise UsageError("baseline: expected `update`")
+    overrides = overrides_of(args, (args.code,))
+    case = cases.get(args.case, overrides)
+    if args.from_dir is None:
+        _runner(args.code)  # exit 2 now if OpenFOAM is missing
+    dest = update_baseline(case, args.code, overrides, args.from_dir, progress=not args.quiet)
+    print(f"baseline: {case.name} {args.code} -> {dest}")
+    return 0
+
+
+def cmd_regress(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from . import baseline
+    from .pipeline import print_regression, regress_case
+    names = args.case or sorted(p.parent.name for p in baseline.BASELINES.glob("*/sph/run.json"))
+    if not names:
+        raise CaseError("no SPH baselines to check (compare baseline update --case NAME)")
+    for n in names:
+        cases.get(n)  # unknown names: exit 2 before anything runs
+    bad = []
+    with tempfile.TemporaryDirectory(prefix="regress-") as tmp:
+        work = args.work or Path(tmp)
+        for n in names:
+            r = regress_case(n, work, progress=not args.quiet)
+            print_regression(r)
+            bad += r.regressions()
+    return 1 if bad else 0
 
 
 def _runner(code: str):
@@ -146,6 +246,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         if args.command == "cases":
             return cmd_cases(args)
+        if args.command == "report":
+            return cmd_report(args)
+        if args.command == "baseline":
+            return cmd_baseline(args)
+        if args.command == "regress":
+            return cmd_regress(args)
         return cmd_run(args)
     except (CaseError, UsageError) as e:
         msg = " ".join(str(e).split())  # one line, whatever user text the message quotes

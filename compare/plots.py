@@ -110,7 +110,7 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
     """Window pressure (raw and filtered), a zoom on the rise, and the face force."""
     fig, axes = _fig(3, 1, h=2.8)
     ax_p, ax_z, ax_f = axes
-    top, contact, peak_t = 0.0, [], []
+    top, contact = 0.0, []
     for code, s in runs.items():
         t, p = s.get("pressure_max", "obstacle")
         if not len(t):
@@ -129,7 +129,6 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
         if c is not None:
             contact.append(c)
             ax_z.axvline(c, color=st["color"], lw=0.8, ls=":")
-        peak_t.append(fp[1])
         tF, fF = s.get("force", "obstacle")
         tFf, fFf = F.moving_average(tF, fF, window)
         ax_f.plot(tF, fF, color=st["color"], lw=0.6, alpha=0.35)
@@ -139,9 +138,7 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
         for ax in (ax_p, ax_z):
             ax.set_ylim(min(0.0, ax.get_ylim()[0]), 1.5 * top / 1e3)
     if contact:
-        lo = min(contact) - 0.02
-        hi = max(max(peak_t) + 0.05, min(contact) + 0.1)
-        ax_z.set_xlim(lo, hi)
+        ax_z.set_xlim(min(contact) - 0.01, max(contact) + 0.05)
         ax_z.set_title("zoom on the rise (dotted: first contact)", fontsize=9, loc="left")
     what = "obstacle window" if case.has_obstacle else "reference window (no obstacle)"
     ax_p.set_title(f"{case.name}: maximum gauge pressure in the {what} "

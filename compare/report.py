@@ -170,7 +170,9 @@ def _snapshots(runs: dict[str, Run], case: Case):
     if sph is not None:
         items = _pvd(sph.path)
         if (sph.path / "final.vtu").is_file():
-            items.append((float(sph.meta.get("t_end", case.run.t_end)), sph.path / "final.vtu"))
+            t_fin = float(sph.meta.get("t_end", case.run.t_end))
+            items = [it for it in items if abs(it[0] - t_fin) > 1e-9]
+            items.append((t_fin, sph.path / "final.vtu"))
     elif vof is not None:
         items = [(float(vof["time"]), None)]
     if len(items) > MAX_SNAPSHOTS:
