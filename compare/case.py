@@ -87,7 +87,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "viscous_factor": (float, 0.125, "viscous limit: dt <= f rho h^2 / mu"),
         "alpha": (float, 0.01, "Monaghan artificial viscosity a"),
         "eta_factor": (float, 0.1, "eta = eta_factor * h in the artificial viscosity"),
-        "viscous_scheme": (str, "explicit", "explicit (see the performance issue for others)"),
+        "viscous_scheme": (str, "explicit", "explicit | implicit (backward Euler, no viscous dt limit)"),
         "viscous_operator": (str, "laplacian", "laplacian (Morris 1997, default) | stress (the paper's sigma form)"),
         "threads": (int, 0, "numba threads; 0 = all cores"),
     },
@@ -361,6 +361,8 @@ def _validate(d: dict[str, dict[str, Any]]) -> None:
     if sph["viscous_scheme"] not in ("explicit", "implicit"):
         raise CaseError(f"sph.viscous_scheme must be explicit or implicit, "
                         f"got {sph['viscous_scheme']!r}")
+    if sph["viscous_scheme"] == "implicit" and sph["viscous_operator"] != "laplacian":
+        raise CaseError("sph.viscous_scheme = implicit needs sph.viscous_operator = laplacian")
     if sph["viscous_operator"] not in ("stress", "laplacian"):
         raise CaseError(f"sph.viscous_operator must be stress or laplacian, "
                         f"got {sph['viscous_operator']!r}")

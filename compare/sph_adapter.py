@@ -39,7 +39,8 @@ def numerics_of(case: Case) -> Numerics:
     return Numerics(dx=s.dx, h_factor=s.h_factor, sound_speed=s.sound_speed,
                     smoothing_interval=s.smoothing_interval, cfl=s.cfl,
                     force_factor=s.force_factor, viscous_factor=s.viscous_factor,
-                    alpha=s.alpha, eta_factor=s.eta_factor, viscous_operator=s.viscous_operator)
+                    alpha=s.alpha, eta_factor=s.eta_factor, viscous_operator=s.viscous_operator,
+                    viscous_scheme=s.viscous_scheme)
 
 
 def domain_of(case: Case) -> Domain:

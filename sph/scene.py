@@ -27,7 +27,8 @@ class Numerics:
     alpha: float = 0.01             # Monaghan artificial viscosity
     eta_factor: float = 0.1         # eta = eta_factor h
     background_pressure: float = 0.0
-    viscous_operator: str = "stress"  # "stress" (the paper's) or "laplacian" (Morris 1997)
+    viscous_operator: str = "laplacian"  # "laplacian" (Morris 1997) or "stress" (the paper's)
+    viscous_scheme: str = "explicit"     # "explicit" or "implicit" (laplacian only)
 
     @property
     def h(self) -> float:

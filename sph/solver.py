@@ -71,8 +71,9 @@ class Solver:
                              scene.body_force[1], num.cfl, num.force_factor, num.viscous_factor,
                              d.length, d.height, d.length if d.periodic else 0.0,
                              float(num.smoothing_interval)])
-        self.flg = np.array([viscous, viscous and num.viscous_operator == "laplacian",
-                             d.upstream_wall, d.downstream_wall, d.top_wall, d.outflow],
+        laplacian = viscous and num.viscous_operator == "laplacian"
+        self.flg = np.array([viscous, laplacian, d.upstream_wall, d.downstream_wall,
+                             d.top_wall, d.outflow, laplacian and num.viscous_scheme == "implicit"],
                             dtype=np.int64)
         if threads:
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
@@ -80,7 +81,7 @@ class Solver:
         self.u, self.v = scene.u.astype(float).copy(), scene.v.astype(float).copy()
         self.rho, self.m = scene.rho.astype(float).copy(), scene.mass.astype(float).copy()
         self.rho_acc = np.zeros_like(self.rho)
-        self.cnt = np.zeros(6, dtype=np.int64)
+        self.cnt = np.zeros(8, dtype=np.int64)
         self.acc = np.array([0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0])
         self.mass_out = 0.0
         self.ghosts_last = 0

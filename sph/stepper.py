@@ -17,7 +17,8 @@ the state stops being finite, or at ``t_stop``, so probes are sampled at exact t
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
 viscous_factor, length, height, period, smoothing_interval.
-Flags (``flg``): viscous, laplacian, upstream wall, downstream wall, top wall, outflow.
+Flags (``flg``): viscous, laplacian, upstream wall, downstream wall, top wall, outflow,
+implicit viscosity (see ``implicit``).
 """
 from __future__ import annotations
 
@@ -28,12 +29,15 @@ from numba import njit
 
 from .forces import continuity_and_gradient, momentum
 from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress
+from .implicit import MAX_NEIGHBOURS, solve, viscous_system
 from .neighbours import build_cells
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH = range(15)
-VISCOUS, LAPLACIAN, UPSTREAM, DOWNSTREAM, TOP, OUTFLOW = range(6)
-# counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound
-STEPS, SINCE, CLAMPS, LIM0 = 0, 1, 2, 3
+VISCOUS, LAPLACIAN, UPSTREAM, DOWNSTREAM, TOP, OUTFLOW, IMPLICIT = range(7)
+# counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound,
+# implicit-solve iterations (sum), solves that hit the iteration cap
+STEPS, SINCE, CLAMPS, LIM0, ITERS, CAPPED = 0, 1, 2, 3, 6, 7
+SOLVE_TOL, SOLVE_MAX = 1e-6, 500  # residual / diagonal, relative to the largest speed
 # float accumulators (``acc``): t, dt_last (0 once applied to the density), particle-steps,
 # fluid particle-steps, dt_min, dt_max, the last dt (for the log)
 T, DT_LAST, PSTEPS, FSTEPS, DTMIN, DTMAX, DT_LOG = range(7)
@@ -143,7 +147,7 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex
     if flg[VISCOUS] and not flg[LAPLACIAN]:
         ghost_stress(gh, nf, grad, mu, txx, txy, tyy)
     return X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, \
-        tyy, mu_big
+        tyy, mu_big, gh
 
 
 @njit(cache=True)
@@ -205,25 +209,46 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, viscous):
     return dt, k
 
 
+@njit(cache=True, parallel=True, inline="always")
+def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, grid, cell_of, start, order, near,
+                  anchor, rects, u, v):
+    """Backward-Euler viscous correction of (u, v) in place; returns the solver iterations."""
+    col = np.empty((nf, MAX_NEIGHBOURS), dtype=np.int64)
+    cf = np.empty((nf, MAX_NEIGHBOURS))
+    diag = np.empty(nf)
+    worst = viscous_system(nf, X, Y, R, M, mu_all, gh, dt, prm[H], prm[ETA2], grid, cell_of,
+                           start, order, near, anchor, rects, col, cf, diag)
+    if worst > MAX_NEIGHBOURS:
+        raise RuntimeError("more neighbours than the implicit solver holds")
+    u_star, v_star = u.copy(), v.copy()
+    return solve(u_star, v_star, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX)
+
+
 @njit(cache=True, parallel=True)
 def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
               cnt, acc, t_stop, max_steps):
     """Advance until ``t_stop``, ``max_steps`` steps, an outflow crossing or a non-finite state.
 
+    Local names here must not repeat those of the inlined callees (``k``, ``it``, ...): numba's
+    inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
+    in the time-step-limit index).
+
     Returns (reason, number of ghosts at the last step).
     """
     nf = x.shape[0]
     ng_last = 0
-    for it in range(max_steps):
+    implicit = flg[IMPLICIT] != 0
+    for _step in range(max_steps):
         X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, tyy, \
-            mu_big = rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave,
+            mu_big, gh = rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave,
                            convex, rects, cnt, acc)
         n = X.shape[0]
         ng_last = n - nf
         dudt, dvdt = np.empty(nf), np.empty(nf)
         momentum(nf, X, Y, U, V, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA], prm[ETA2],
                  prm[GX], prm[GY], grid, cell_of, start, order, near, anchor, rects,
-                 flg[VISCOUS] != 0, flg[LAPLACIAN] != 0, mu_all, dudt, dvdt)
+                 flg[VISCOUS] != 0 and not implicit, flg[LAPLACIAN] != 0 and not implicit,
+                 mu_all, dudt, dvdt)
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
@@ -233,8 +258,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             rho_min = min(rho_min, rho[i])
         if not (math.isfinite(speed2) and math.isfinite(accel2)):
             return NOT_FINITE, ng_last
-        dt, k = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm,
-                          flg[VISCOUS] != 0)
+        dt, lim = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm,
+                          flg[VISCOUS] != 0 and not implicit)
         last = False
         if acc[T] + dt >= t_stop - 1e-12 * max(1.0, t_stop):
             dt = t_stop - acc[T]
@@ -242,6 +267,13 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         for i in range(nf):
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
+        if implicit:
+            n_its = viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, grid, cell_of, start,
+                                  order, near, anchor, rects, u, v)
+            cnt[ITERS] += n_its
+            if n_its >= SOLVE_MAX:
+                cnt[CAPPED] += 1
+        for i in range(nf):
             x[i] += dt * u[i]
             y[i] += dt * v[i]
         acc[T] = t_stop if last else acc[T] + dt
@@ -251,7 +283,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if not last:  # the step cut short to land on t_stop says nothing about stability
             acc[DTMIN] = min(acc[DTMIN], dt)
             acc[DTMAX] = max(acc[DTMAX], dt)
-            cnt[LIM0 + k] += 1
+            cnt[LIM0 + lim] += 1
             acc[DT_LOG] = dt
         cnt[STEPS] += 1
         cnt[CLAMPS] += clamp(x, y, u, v, prm, flg, rects)
