@@ -1,0 +1,68 @@
+"""Synthetic runs with known answers for the comparison tests (no solver)."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from compare import cases
+from compare.series import Series, write_csv, write_json
+
+Fn = Callable[[np.ndarray], np.ndarray]
+
+
+def gauss(amp: float, t0: float, w: float) -> Fn:
+    return lambda t: amp * np.exp(-(((t - t0) / w) ** 2))
+
+
+def flume_series(t_end: float = 1.0, dt: float = 0.01, dtp: float = 2e-4,
+                 front: Fn | None = None, depth_scale: float = 1.0, t_shift: float = 0.0,
+                 pressure: Fn | None = None, contact: float | None = 0.4,
+                 t0: float = 0.0) -> Series:
+    """A plausible flume run: a front moving at 2 m/s from 0.45 m, gaussian depth and
+    momentum pulses at X1-X3 as the front passes, a window pressure pulse after contact."""
+    t = np.arange(t0, t_end + 1e-9, dt)
+    front = front or (lambda tt: np.minimum(0.45 + 2.0 * np.maximum(tt - t_shift, 0), 3.0))
+    rows: list[tuple[float, str, str, float]] = []
+    rows += [(ti, "front", "bed", v) for ti, v in zip(t, front(t))]
+    for i, xs in enumerate((1.2, 1.5, 1.8)):
+        t_arr = (xs - 0.45) / 2.0 + t_shift
+        d = depth_scale * gauss(0.04, t_arr + 0.105, 0.08)(t)
+        mom = 2000 * d * 2.0
+        im = np.concatenate([[0], np.cumsum(0.5 * (mom[1:] + mom[:-1]) * np.diff(t))])
+        p = f"X{i + 1}"
+        for q, v in (("depth", d), ("discharge", d * 2), ("velocity", np.where(d > 1e-3, 2, 0)),
+                     ("momentum", mom), ("integrated_momentum", im), ("kinetic_energy", mom)):
+            rows += [(ti, q, p, vi) for ti, vi in zip(t, v)]
+    rows += [(ti, "depth", "upstream", 0.3) for ti in t]
+    tp = np.arange(t0, t_end + 1e-9, dtp)
+    pfun = pressure or (lambda tt: np.where(tt >= 0.4, 5000.0 * np.exp(-(tt - 0.4) / 0.05), 0))
+    pv = pfun(tp)
+    force = pv * 0.05
+    imp = np.concatenate([[0], np.cumsum(0.5 * (force[1:] + force[:-1]) * np.diff(tp))])
+    for q, v in (("pressure_max", pv), ("pressure_mean", 0.5 * pv), ("force", force),
+                 ("impulse", imp)):
+        rows += [(ti, q, "obstacle", vi) for ti, vi in zip(tp, v)]
+    if contact is not None:
+        rows.append((contact, "first_contact", "obstacle", contact))
+    return Series.from_rows(rows)
+
+
+def write_run(folder: Path, code: str, series: Series, case_name: str = "slope20_h5",
+              overrides: dict | None = None, **meta) -> Path:
+    """A fake finished run folder (series.csv + run.json as the adapters write them)."""
+    case = cases.get(case_name, overrides or {})
+    folder.mkdir(parents=True, exist_ok=True)
+    write_csv(folder / "series.csv", series)
+    t_end = float(series.time.max()) if len(series) else 0.0
+    doc = {"code": code, "case": case.name, "case_toml": case.to_toml(), "t_end": t_end,
+           "dx": getattr(case, code).dx, "wall_time_s": 1.0, "steps": 10}
+    if code == "foam":
+        doc.update({"openfoam_version": "v1912", "cells": 1000, "ranks": 1,
+                    "mapping": {"k": "consistency / density"}})
+    else:
+        doc.update({"fluid_particles_initial": 100, "threads": 1})
+    doc.update(meta)
+    write_json(folder / "run.json", doc)
+    return folder
