@@ -1,0 +1,101 @@
+"""Report rendering from small fake run folders (no solver)."""
+import base64
+import json
+import re
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.report import render
+from sph.vtk import write_vtu
+
+from compare_util import flume_series, write_run
+
+
+@pytest.fixture
+def run_dir(tmp_path):
+    root = tmp_path / "runs" / "slope20_h5"
+    write_run(root / "sph", "sph", flume_series(t_end=0.6, depth_scale=1.4))
+    write_run(root / "foam", "foam", flume_series(t_end=0.8))
+    x, y = np.meshgrid(np.linspace(0.3, 0.9, 30), np.linspace(0.0, 0.08, 8))
+    x, y = x.ravel(), y.ravel()
+    z = np.zeros_like(x)
+    write_vtu(root / "sph" / "final.vtu", x, y, z, z, z + 2000, 2000 * 9.8 * (0.08 - y), z)
+    cx, cy = np.meshgrid(np.arange(0.0025, 1.5, 0.005), np.arange(0.0025, 0.2, 0.005))
+    alpha = ((cx < 1.0) & (cy < 0.06)).astype(float)
+    np.savez(root / "foam" / "final_alpha.npz", x=cx.ravel(), y=cy.ravel(),
+             alpha=alpha.ravel(), time=np.array(0.6), dx=np.array(0.005))
+    return root
+
+
+def test_report_files_and_contents(run_dir):
+    doc = render(run_dir)
+    rep = run_dir / "report"
+    names = {p.name for p in rep.iterdir()}
+    assert {"index.html", "report.md", "metrics.json", "front.png", "depth.png",
+            "momentum.png", "integrated_momentum.png", "obstacle.png", "snapshot_0.png"} <= names
+    # the 40 % deeper SPH flow fails the depth peaks; the verdict line names them
+    by = {m["name"]: m for m in doc["comparison"]["metrics"]}
+    assert by["depth.peak@X1"]["verdict"] == "fail"
+    assert by["depth.peak@X1"]["diff"] == pytest.approx(0.4, rel=1e-6)
+    assert "depth.peak@X1" in doc["verdict"]
+    assert json.loads((rep / "metrics.json").read_text())["verdict"] == doc["verdict"]
+    html = (rep / "index.html").read_text()
+    imgs = re.findall(r'<img[^>]*src="([^"]+)"', html)
+    assert len(imgs) == len([n for n in names if n.endswith(".png")])
+    for src in imgs:  # self-contained: every image is an embedded, decodable PNG
+        assert src.startswith("data:image/png;base64,")
+        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "<link" not in html and "<script" not in html and 'src="http' not in html
+    md = (rep / "report.md").read_text()
+    for png in re.findall(r"\]\(([^)]+\.png)\)", md):
+        assert (rep / png).is_file()
+    for text in ("Parameter mapping", "Design summary", "safety coefficients", "2-5",
+                 "k = P/(rho g h)", "alpha = P/(rho U^2)", "pressure.rise_time", "never gated",
+                 "depth.peak@X1 | 0.056"):
+        assert text in md, text
+    assert "| fail |" in md and "<tr class=\"fail\">" in html
+
+
+def test_one_code_only_renders_without_metrics(tmp_path):
+    root = tmp_path / "slope20_h5"
+    write_run(root / "sph", "sph", flume_series(t_end=0.5))
+    doc = render(root)
+    assert doc["comparison"] is None and "one code only" in doc["verdict"]
+    assert (root / "report" / "front.png").is_file()
+
+
+def test_rerender_replaces_the_report_whole(run_dir):
+    render(run_dir)
+    (run_dir / "report" / "stale.txt").write_text("old")
+    render(run_dir)
+    assert not (run_dir / "report" / "stale.txt").exists()
+    assert not [p for p in run_dir.iterdir() if p.name.startswith(".report")]
+
+
+def test_cli_report_and_its_bad_input(run_dir, tmp_path, capsys):
+    assert main(["report", str(run_dir)]) == 0
+    assert "report:" in capsys.readouterr().out
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["report", str(empty)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no sph/ or foam/ run" in err
+    assert list(empty.iterdir()) == []
+    assert main(["report", str(tmp_path / "missing")]) == 2
+
+
+def test_dambreak_report_has_the_experiment(tmp_path):
+    a, g = 0.05715, 9.81
+    t = np.arange(0.0, 0.2, 0.002)
+    T = t * np.sqrt(2 * g / a)
+    rows = [(ti, "front", "bed", a * (1 + 0.5 * Ti ** 1.5)) for ti, Ti in zip(t, T)]
+    rows += [(ti, "depth", "upstream", 2 * a * max(0.2, 1 - 0.2 * ti * np.sqrt(g / a)))
+             for ti in t]
+    from compare.series import Series
+    root = tmp_path / "dambreak_water"
+    write_run(root / "sph", "sph", Series.from_rows(rows), case_name="dambreak_water")
+    doc = render(root)
+    assert "front_rms_raw" in doc["experiment"]["sph"]
+    assert "Martin & Moyce" in (root / "report" / "report.md").read_text()
