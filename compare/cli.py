@@ -213,7 +213,8 @@ def cmd_regress(args: argparse.Namespace) -> int:
 
     from . import baseline
     from .pipeline import print_regression, regress_case
-    names = args.case or sorted(p.parent.name for p in baseline.BASELINES.glob("*/sph/run.json"))
+    names = args.case or sorted(p.parent.parent.name
+                               for p in baseline.BASELINES.glob("*/sph/run.json"))
     if not names:
         raise CaseError("no SPH baselines to check (compare baseline update --case NAME)")
     for n in names:

@@ -194,8 +194,9 @@ def _f(v: Any) -> str:
     return "-" if v is None else f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
-def print_regression(r: Regression, file=sys.stdout) -> None:
+def print_regression(r: Regression, file=None) -> None:
     """The table: metric, value, baseline, tolerance, verdict (SPH and VOF references)."""
+    file = file or sys.stdout
     print(f"== {r.case}", file=file)
     head = f"{'metric':36s} {'value':>11s} {'baseline':>11s} {'diff':>10s} {'tol':>8s}  verdict"
     for title, comp in (("against the last SPH baseline", r.self_check),
