@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from foamlib import DimensionSet, Dimensioned, FoamFile
 
 from .mesh import block_mesh_entries, build_grid
@@ -58,6 +59,8 @@ def write_case(p: FlumeParams, dest: str | Path) -> dict[str, Any]:
 
     _mesh(dest, grid, p)
     _physics(dest, p)
+    if p.outflow:
+        _outflow_pressure(dest, outflow_face_centres(grid), p)
     _control(dest, p, lay)
     _decomposition(dest, p)
     meta = {"params": p.as_dict(), "cells": grid.n_cells,
@@ -77,6 +80,29 @@ def _mesh(dest: Path, grid, p: FlumeParams) -> None:
     bm = FoamFile(dest / "system" / "blockMeshDict")
     for key, value in block_mesh_entries(grid, p).items():
         bm[key] = value
+
+
+def outflow_face_centres(grid) -> np.ndarray:
+    """y of the outflow faces in blockMesh's order (block rows bottom up, then cells)."""
+    return grid.y_centres()
+
+
+def air_pressure(p: FlumeParams, x: float, y: np.ndarray) -> np.ndarray:
+    """Static pressure of air at rest, rho_air g.x (p = 0 where g.x = 0, at the origin)."""
+    return p.rho_air * (p.gravity[0] * x + p.gravity[1] * np.asarray(y))
+
+
+def _outflow_pressure(dest: Path, y: np.ndarray, p: FlumeParams) -> None:
+    path = dest / "0.orig" / "p_rgh"
+    values = air_pressure(p, p.length, y)
+    # Written as text: foamlib would write a plain list, which a patch field does not accept.
+    field = (f"nonuniform List<scalar> {len(values)}\n        (\n"
+             + "".join(f"            {v:.10g}\n" for v in values) + "        )")
+    text = path.read_text()
+    marker = "        p               uniform 0;"
+    if text.count(marker) != 1:
+        raise RuntimeError(f"{path}: the outflow entry of the template has changed")
+    path.write_text(text.replace(marker, f"        p               {field};"))
 
 
 def _physics(dest: Path, p: FlumeParams) -> None:

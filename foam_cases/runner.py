@@ -114,8 +114,26 @@ def prepare(case_dir: Path, ranks: int) -> None:
     run_tool(case_dir, "setFields")
     # Cell centres for the final alpha field and the viscosity check (0/C).
     run_tool(case_dir, "postProcess", "-func", "writeCellCentres", "-time", "0")
+    _check_outflow_order(case_dir)
     if ranks > 1:
         run_tool(case_dir, "decomposePar", "-force")
+
+
+def _check_outflow_order(case_dir: Path) -> None:
+    """The generator wrote the outflow's air pressure assuming blockMesh's face order; the
+    face centres of the real mesh must agree (else the pressure list would be scrambled)."""
+    import numpy as np
+    from foamlib import FoamFieldFile
+
+    bf = FoamFieldFile(case_dir / "0" / "p_rgh").boundary_field
+    if "outflow" not in bf or bf["outflow"].get("type") != "prghPressure":
+        return
+    meta = read_meta(case_dir)["params"]
+    cf = np.asarray(FoamFieldFile(case_dir / "0" / "C").boundary_field["outflow"]["value"])
+    expected = meta["rho_air"] * (meta["gravity"][0] * cf[:, 0] + meta["gravity"][1] * cf[:, 1])
+    got = np.asarray(bf["outflow"]["p"], dtype=float)
+    if got.shape != expected.shape or np.abs(got - expected).max() > 1e-6:
+        raise FoamError("the outflow air pressure does not match the mesh's face order")
 
 
 class _Monitor:
@@ -156,6 +174,19 @@ class _Monitor:
                 self.failure = f"time step collapsed (deltaT = {self.dt:.3g} s)"
 
 
+def _raise_on_sigterm() -> Any:
+    """Turn SIGTERM into KeyboardInterrupt (main thread only), so the solver is stopped too."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt("terminated")
+
+    return signal.signal(signal.SIGTERM, handler)
+
+
 def _fmt_eta(s: float) -> str:
     return f"{int(s // 60)}:{int(s % 60):02d}" if s == s and s < 1e7 else "?"
 
@@ -180,6 +211,7 @@ def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start:
         out.flush()
         proc = subprocess.Popen(cmd, cwd=case_dir, env=foam_env(), stdout=out,
                                 stderr=subprocess.STDOUT, start_new_session=True)
+        old_term = _raise_on_sigterm()
         try:
             while True:
                 done = proc.poll() is not None
@@ -206,6 +238,8 @@ def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start:
                 proc.wait()
             raise
         finally:
+            if old_term is not None:
+                signal.signal(signal.SIGTERM, old_term)
             if progress:
                 stream.write("\n")
     mon.feed("\n")  # the last line may lack its newline (a final FATAL line counts too)
