@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 from importlib import resources
 from pathlib import Path
@@ -99,10 +100,11 @@ def _outflow_pressure(dest: Path, y: np.ndarray, p: FlumeParams) -> None:
     field = (f"nonuniform List<scalar> {len(values)}\n        (\n"
              + "".join(f"            {v:.10g}\n" for v in values) + "        )")
     text = path.read_text()
-    marker = "        p               uniform 0;"
-    if text.count(marker) != 1:
-        raise RuntimeError(f"{path}: the outflow entry of the template has changed")
-    path.write_text(text.replace(marker, f"        p               {field};"))
+    entry = re.compile(r"(\n    outflow\s*\{\s*type\s+prghPressure;\s*p\s+)[^;]*;", re.S)
+    text, n = entry.subn(lambda m: m.group(1) + field + ";", text)
+    if n != 1:
+        raise RuntimeError(f"{path}: no prghPressure outflow entry in the template")
+    path.write_text(text)
 
 
 def _physics(dest: Path, p: FlumeParams) -> None:
