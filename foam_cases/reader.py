@@ -213,12 +213,22 @@ def read_field(case_dir: str | Path, name: str, time_dir: Path | None = None) ->
 
 
 def final_alpha(case_dir: str | Path) -> dict[str, np.ndarray]:
-    """Cell centres (x, y), cell size and alpha of the latest written time."""
+    """Cell centres (x, y), cell sizes (width, height) and alpha of the latest written time."""
     case_dir = Path(case_dir)
     meta = read_meta(case_dir)
     n = meta["cells"]
     c = _internal(case_dir / "0" / "C", n)
     td = latest_time_dir(case_dir)
     alpha = _internal(td / f"alpha.{meta['params']['phase']}", n)
+    g = meta["grid"]
+    xf, yf = _faces(g["xb"], g["nx"]), _faces(g["yb"], g["ny"])
+    ix = np.clip(np.searchsorted(xf, c[:, 0]) - 1, 0, len(xf) - 2)
+    iy = np.clip(np.searchsorted(yf, c[:, 1]) - 1, 0, len(yf) - 2)
     return {"x": c[:, 0], "y": c[:, 1], "alpha": alpha, "time": np.array(float(td.name)),
+            "width": xf[ix + 1] - xf[ix], "height": yf[iy + 1] - yf[iy],
             "dx": np.array(meta["params"]["dx"])}
+
+
+def _faces(breaks: list[float], counts: list[int]) -> np.ndarray:
+    parts = [np.linspace(a, b, n + 1)[:-1] for a, b, n in zip(breaks[:-1], breaks[1:], counts)]
+    return np.concatenate(parts + [np.array([breaks[-1]])])
