@@ -56,8 +56,11 @@ def foam_env() -> dict[str, str]:
         raise FoamNotFound("interFoam is not on the PATH of the OpenFOAM environment")
     # Open MPI refuses to run as root unless told; containers often are root. The vader
     # single-copy mechanism fails in many containers (no ptrace): plain copies always work.
+    # Ranks yield the core while they wait for each other: on a machine shared with other
+    # work, busy-polling ranks slow everything down (measured: a 2-rank test 8x slower).
     env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_btl_vader_single_copy_mechanism="none")
+               OMPI_MCA_btl_vader_single_copy_mechanism="none",
+               OMPI_MCA_mpi_yield_when_idle="1")
     return env
 
 
@@ -125,10 +128,10 @@ def _check_outflow_order(case_dir: Path) -> None:
     import numpy as np
     from foamlib import FoamFieldFile
 
-    bf = FoamFieldFile(case_dir / "0" / "p_rgh").boundary_field
-    if "outflow" not in bf or bf["outflow"].get("type") != "prghPressure":
-        return
     meta = read_meta(case_dir)["params"]
+    if not meta["outflow"]:
+        return  # a closed flume: no outflow patch
+    bf = FoamFieldFile(case_dir / "0" / "p_rgh").boundary_field
     cf = np.asarray(FoamFieldFile(case_dir / "0" / "C").boundary_field["outflow"]["value"])
     expected = meta["rho_air"] * (meta["gravity"][0] * cf[:, 0] + meta["gravity"][1] * cf[:, 1])
     got = np.asarray(bf["outflow"]["p"], dtype=float)
