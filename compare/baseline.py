@@ -23,6 +23,7 @@ import hashlib
 import json
 import os
 import shutil
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -168,7 +169,7 @@ def store(case: Case, code: str, run_dir: Path, overrides: dict[str, Any] | None
             "overrides": overrides or {}, "t_end": meta.get("t_end"),
             "openfoam_version": meta.get("openfoam_version"),
             "stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-            "source": str(run_dir.resolve())})
+            "source": str(run_dir.resolve()), "code_version": code_version()})
         replace_dir(tmp, dest)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -194,6 +195,24 @@ def replace_dir(new: Path, dest: Path) -> None:
             os.rename(old, dest)
         raise
     shutil.rmtree(old, ignore_errors=True)
+
+
+def code_version() -> dict[str, Any]:
+    """The git commit of the package and whether its solver folders had uncommitted changes
+    when a baseline was stored (None outside a git checkout)."""
+    repo = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True,
+                              text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "sph", "foam_cases",
+                                "compare"], cwd=repo, capture_output=True, text=True,
+                               timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None}
+    if head.returncode != 0:
+        return {"commit": None}
+    changed = [ln[3:] for ln in dirty.stdout.splitlines() if ln[3:].endswith(".py")]
+    return {"commit": head.stdout.strip(), "uncommitted": changed}
 
 
 def overrides_of(path: Path) -> dict[str, Any]:
