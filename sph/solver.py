@@ -113,7 +113,8 @@ class Solver:
         while self.t < t_stop and max_steps > 0:
             before = self.steps
             reason, ng = st.run_steps(*self._arrays(), self.prm, self.flg, self.rheo,
-                                      *self.walls, self.cnt, self.acc, t_stop, max_steps)
+                                      *self.walls, self.cnt, self.acc, t_stop,
+                                      self.scene.t_end, max_steps)
             max_steps -= self.steps - before
             self.ghosts_last = ng
             if reason == st.NOT_FINITE:

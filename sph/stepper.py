@@ -13,7 +13,8 @@ forward Euler for the acoustic waves, which grows without bound):
 4. u += dt a; x += dt u; particles pushed back out of walls and obstacles (a guard, counted).
 
 ``run_steps`` returns early when a particle crosses the outflow (the caller removes it), when
-the state stops being finite, or at ``t_stop``, so probes are sampled at exact times.
+the state stops being finite, or once past ``t_stop``, when probes are due: they are sampled at
+the end of the step that reaches their time, so no step is shortened for them.
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
 viscous_factor, length, height, period, smoothing_interval.
@@ -226,8 +227,10 @@ def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, grid, cell_of, start, ord
 
 @njit(cache=True, parallel=True)
 def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
-              cnt, acc, t_stop, max_steps):
-    """Advance until ``t_stop``, ``max_steps`` steps, an outflow crossing or a non-finite state.
+              cnt, acc, t_stop, t_cut, max_steps):
+    """Advance until the first step that ends at or after ``t_stop`` (probes then read the state
+    at that step's time), ``max_steps`` steps, an outflow crossing or a non-finite state; the
+    step that would pass ``t_cut`` (the end of the run) is shortened to end on it.
 
     Local names here must not repeat those of the inlined callees (``k``, ``it``, ...): numba's
     inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
@@ -261,8 +264,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         dt, lim = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm,
                           flg[VISCOUS] != 0 and not implicit)
         last = False
-        if acc[T] + dt >= t_stop - 1e-12 * max(1.0, t_stop):
-            dt = t_stop - acc[T]
+        if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
+            dt = t_cut - acc[T]
             last = True
         for i in range(nf):
             u[i] += dt * dudt[i]
@@ -276,7 +279,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         for i in range(nf):
             x[i] += dt * u[i]
             y[i] += dt * v[i]
-        acc[T] = t_stop if last else acc[T] + dt
+        acc[T] = t_cut if last else acc[T] + dt
         acc[DT_LAST] = dt
         acc[PSTEPS] += n
         acc[FSTEPS] += nf
@@ -297,6 +300,6 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
                     crossed = True
         if crossed:
             return OUTFLOW_CROSSED, ng_last
-        if last:
+        if last or acc[T] >= t_stop:
             return DONE, ng_last
     return DONE, ng_last

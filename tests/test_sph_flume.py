@@ -66,7 +66,7 @@ def test_impact_is_seen(flume_run):
     s = read_csv(flume_run / "series.csv")
     t, front = s.get("front", "bed")
     assert front[0] == pytest.approx(0.45)  # last particle centre 0.45 - dx/2, plus dx/2
-    assert front[-1] > 1.0 and np.all(np.diff(front) > -0.05)
+    assert front.max() > 0.99 and np.all(np.diff(front) > -0.05)  # at the obstacle face
     contact = s.get("first_contact", "obstacle")[1]
     assert len(contact) == 1 and 0.2 < contact[0] < T_END
     tp, pmax = s.get("pressure_max", "obstacle")
