@@ -2,8 +2,8 @@
 update``, ``compare regress``.
 
 ``compare run`` without ``--code`` is the comparison: SPH runs, the VOF side comes from the
-stored baseline when it matches the case (``--fresh``: rerun OpenFOAM), then the report is
-written. ``--code sph|foam|both`` runs codes alone. Every bad input (case file, option,
+stored baseline when it matches the case (else, or with ``--fresh``, OpenFOAM runs; without
+OpenFOAM a missing or mismatched baseline is an error), then the report is written. ``--code sph|foam|both`` runs codes alone. Every bad input (case file, option,
 geometry, missing OpenFOAM, missing or mismatched baseline, an existing result) ends with one
 line on stderr and exit status 2, before anything is written. ``compare regress`` exits 1 on a
 regression.
@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--code", choices=CODES + ("both",), default=None,
                    help="run one code alone (default: compare SPH with the VOF baseline)")
     r.add_argument("--fresh", action="store_true",
-                   help="compare: rerun OpenFOAM instead of using its stored baseline")
+                   help="compare: run OpenFOAM even when a stored VOF baseline matches")
     r.add_argument("--dx", type=float, help="resolution of each code run (m); when the VOF "
                    "side comes from its baseline, the SPH spacing only")
     r.add_argument("--t-end", type=float, help="simulated time (s)")
@@ -171,8 +171,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from .pipeline import compare_case
-    # the VOF side comes from its baseline unless --fresh: --dx then sets the SPH spacing only
+    # the VOF side comes from its baseline unless OpenFOAM runs: --dx then sets SPH only
     case = resolve_case(args, CODES if args.fresh else ("sph",))
+    case_fresh = resolve_case(args, CODES)
     root = args.out / _safe_name(case.name)
     for part in ("sph", "foam", "report"):
         _check_writable(root / part)
@@ -182,7 +183,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             raise CaseError(f"{root / part} already holds a result (use --force to replace "
                             "it or --resume to continue)")
     return compare_case(case, root, fresh=args.fresh, progress=not args.quiet,
-                        resume=args.resume)
+                        resume=args.resume, case_fresh=case_fresh)
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -105,20 +105,35 @@ def render_report(case_dir: Path) -> dict[str, Any]:
     return render(case_dir, s_h0, f_h0, note)
 
 
-def compare_case(case: Case, root: Path, fresh: bool, progress: bool, resume: bool) -> int:
-    """``compare run`` with both sides: SPH run, VOF baseline (or fresh run), report."""
+def compare_case(case: Case, root: Path, fresh: bool, progress: bool, resume: bool,
+                 case_fresh: Case | None = None) -> int:
+    """``compare run`` with both sides: SPH run, VOF baseline (or an OpenFOAM run), report.
+
+    ``case`` is the case with the VOF side as stored (``--dx`` set the SPH spacing only);
+    ``case_fresh`` the case to run when OpenFOAM runs (``--dx`` then sets both codes). The VOF
+    side comes from the baseline when it matches; with ``fresh``, or when no baseline matches
+    and OpenFOAM is installed, interFoam runs; with neither, the command stops (exit 2)
+    before anything is written.
+    """
     openfoam = installed_openfoam()
     base = None
-    if fresh:
+    if not fresh:
+        try:
+            base = B.load(case, "foam", openfoam_version=openfoam)
+        except B.BaselineError as e:
+            if openfoam is None:
+                raise B.BaselineError(f"{e}; OpenFOAM is not installed to run it instead"
+                                      ) from None
+            print(f"note: {e}: running OpenFOAM instead", file=sys.stderr)
+    if base is None:
+        case = case_fresh or case
         foam_run = foam_runner()  # exit 2 now if OpenFOAM is missing
-    else:
-        base = B.load(case, "foam", openfoam_version=openfoam)  # exit 2 if missing
-        if base.t_end < case.run.t_end:
-            print(f"note: the VOF baseline ends at {base.t_end:g} s; the comparison stops "
-                  "there", file=sys.stderr)
+    elif base.t_end < case.run.t_end:
+        print(f"note: the VOF baseline ends at {base.t_end:g} s; the comparison stops there",
+              file=sys.stderr)
     meta = sph_runner()(case, root / "sph", progress=progress, resume=resume)
     print(f"sph: {case.name} done in {meta['wall_time_s']:.1f} s -> {root / 'sph'}")
-    if fresh:
+    if base is None:
         m = foam_run(case, root / "foam", progress=progress, resume=resume)
         print(f"foam: {case.name} done in {m['wall_time_s']:.1f} s -> {root / 'foam'}")
     else:

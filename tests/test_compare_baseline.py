@@ -80,12 +80,14 @@ def _refused(capsys, argv, *words):
     return err
 
 
-def test_compare_run_refuses_missing_or_mismatched_baseline(store, tmp_path, capsys,
-                                                            monkeypatch):
+def test_compare_run_refuses_missing_or_mismatched_baseline_without_openfoam(
+        store, tmp_path, capsys, monkeypatch):
     ran = []
+    monkeypatch.setattr(pipeline, "installed_openfoam", lambda: None)
     monkeypatch.setattr(pipeline, "sph_runner", lambda: lambda *a, **k: ran.append(a))
     out = tmp_path / "out"
-    _refused(capsys, ["run", "--case", "slope20_h5", "--out", str(out)], "no foam baseline")
+    _refused(capsys, ["run", "--case", "slope20_h5", "--out", str(out)], "no foam baseline",
+             "OpenFOAM is not installed")
     B.store(cases.get("slope20_h5"), "foam",
             write_run(tmp_path / "r" / "foam", "foam", flume_series()))
     _refused(capsys, ["run", "--case", "slope20_h5", "--out", str(out), "--set",
@@ -125,6 +127,26 @@ def test_compare_run_with_baseline_writes_report_and_refuses_to_overwrite(
     _refused(capsys, argv, "already holds a result")
     assert (root / "report" / "metrics.json").read_bytes() == before
     assert main(argv + ["--force"]) == 0
+
+
+def test_compare_run_without_a_matching_baseline_runs_openfoam(store, tmp_path, capsys,
+                                                              monkeypatch):
+    got = {}
+
+    def fake_foam(case, out, progress=True, resume=False):
+        got["foam_dx"] = case.foam.dx
+        write_run(out, "foam", flume_series(t_end=0.3), overrides={"foam.dx": case.foam.dx})
+        return {"wall_time_s": 0.1}
+
+    monkeypatch.setattr(pipeline, "sph_runner", _fake_sph(flume_series(t_end=0.3)))
+    monkeypatch.setattr(pipeline, "foam_runner", lambda: fake_foam)
+    out = tmp_path / "out"
+    assert main(["run", "--case", "slope20_h5", "--dx", "0.01", "--out", str(out)]) == 0
+    o = capsys.readouterr()
+    assert "no foam baseline" in o.err and "running OpenFOAM instead" in o.err
+    assert got["foam_dx"] == 0.01          # OpenFOAM runs: --dx sets its cells too
+    assert (out / "slope20_h5" / "report" / "index.html").is_file()
+    assert "from_baseline" not in read_json(out / "slope20_h5" / "foam" / "run.json")
 
 
 def test_baseline_update_from_a_run_folder(store, tmp_path, capsys):
