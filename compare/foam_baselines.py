@@ -2,25 +2,25 @@
 
 ``python -m compare.foam_baselines --runs DIR [--np 2] [--deadline HH:MM] CASE ...`` runs each
 named case at its reference mesh (``foam.dx`` of the case file, 5 mm) to its ``t_end`` (10 s),
-one at a time, copies ``series.csv`` and ``run.json`` into ``compare/baselines/<case>/foam/``
-and commits those two files. A case whose estimated run time (the longest so far, or
+one at a time, stores ``series.csv`` and ``run.json`` in ``compare/baselines/<case>/foam/``
+(with ``baseline.json``, through :func:`compare.baseline.store`) and commits those files
+alone. A case whose estimated run time (the longest so far, or
 ``--estimate``) would pass the deadline (UTC) is not started.
 """
 from __future__ import annotations
 
 import argparse
 import datetime as dt
-import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from . import cases
+from . import baseline, cases
 from .foam_adapter import run_case
-from .series import read_json, write_json
+from .series import read_json
 
-BASELINES = Path(__file__).parent / "baselines"
+BASELINES = baseline.BASELINES
 
 
 def _commit(paths: list[Path], message: str, repo: Path) -> None:
@@ -39,17 +39,11 @@ def _commit(paths: list[Path], message: str, repo: Path) -> None:
     print(f"could not commit {rel}", file=sys.stderr)
 
 
-def store(case_name: str, run_dir: Path, host_note: str = "") -> list[Path]:
-    """Copy a finished run's series.csv and run.json into the baseline store."""
-    dest = BASELINES / case_name / "foam"
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(run_dir / "series.csv", dest / "series.csv")
-    meta = read_json(run_dir / "run.json")
-    meta["baseline"] = {"stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(
-        timespec="seconds"), "wall_time_s": meta["wall_time_s"], "ranks": meta["ranks"],
-        "note": host_note}
-    write_json(dest / "run.json", meta)
-    return [dest / "series.csv", dest / "run.json"]
+def store(case: cases.Case, run_dir: Path) -> list[Path]:
+    """Store a finished run with :func:`compare.baseline.store` (series.csv, run.json with the
+    wall time and ranks, baseline.json with the key); returns the files to commit."""
+    dest = baseline.store(case, "foam", run_dir, overrides={})
+    return [dest / "series.csv", dest / "run.json", dest / "baseline.json"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,7 +54,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--deadline", help="HH:MM UTC: do not start a case that cannot finish")
     ap.add_argument("--estimate", type=float, default=900.0, help="s, first-case estimate")
     ap.add_argument("--no-commit", action="store_true")
-    ap.add_argument("--note", default="", help="recorded in run.json (e.g. machine load)")
     ap.add_argument("--t-end", type=float, help="testing only: shorter runs (not baselines)")
     ap.add_argument("--dx", type=float, help="testing only: another mesh (not baselines)")
     args = ap.parse_args(argv)
@@ -91,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{meta['wall_time_s'] / 60:.1f} min, {meta['steps']} steps", flush=True)
         if args.t_end is not None or args.dx is not None:
             continue  # a test run is not a baseline
-        paths = store(name, out, args.note)
+        paths = store(cases.get(name), out)
         if not args.no_commit:
             _commit(paths, f"baselines: {name} VOF reference ({case.foam.dx * 1000:g} mm, "
                     f"{case.run.t_end:g} s, {meta['wall_time_s'] / 60:.1f} min on "
