@@ -5,8 +5,12 @@ indexed by ``<out>/snapshots.pvd``, and ``<out>/final.vtu``.
 """
 from __future__ import annotations
 
+import os
+import pickle
 import platform
+import signal
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +24,7 @@ from sph.scene import Numerics, Scene, block_of_particles, hydrostatic_density
 from sph.solver import Solver, run
 from sph.vtk import SnapshotWriter, write_vtu
 
-from .case import Case
+from .case import PHYSICAL_SECTIONS, Case, CaseError
 from .series import Series, write_csv, write_json
 
 FRONT_BAND = 0.02  # m: the front is taken within 2 cm of the bed (DESIGN.md)
@@ -81,21 +85,71 @@ def probes_of(case: Case) -> list[Probe]:
     return probes
 
 
+def _checkpoint_path(out: Path) -> Path:
+    return out / "checkpoint.pkl"
+
+
+def _load_checkpoint(out: Path, case: Case) -> tuple[Solver, list]:
+    path = _checkpoint_path(out)
+    if not path.exists():
+        raise CaseError(f"nothing to resume in {out}: no checkpoint.pkl")
+    with open(path, "rb") as f:  # our own file, written by _save_checkpoint
+        saved = pickle.load(f)
+    if saved.get("case_hash") != case.hash(PHYSICAL_SECTIONS + ("sph",)):
+        raise CaseError(f"the checkpoint in {out} was made with another case definition")
+    return saved["solver"], saved["snapshots"]
+
+
+def _save_checkpoint(out: Path, case: Case, solver: Solver, writer: SnapshotWriter | None) -> None:
+    path = _checkpoint_path(out)
+    tmp = path.with_name(".checkpoint.pkl.tmp")
+    with open(tmp, "wb") as f:
+        pickle.dump({"case_hash": case.hash(PHYSICAL_SECTIONS + ("sph",)), "solver": solver,
+                     "snapshots": writer.entries if writer else []}, f)
+    os.replace(tmp, path)
+
+
+@contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM interrupts like Ctrl-C, so the run checkpoints before it exits."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False) -> dict[str, Any]:
-    """Run the SPH side of a case into ``out``; returns the run metadata (also run.json)."""
-    scene = scene_of(case)
-    probes = probes_of(case)
+    """Run the SPH side of a case into ``out``; returns the run metadata (also run.json).
+
+    A checkpoint (``checkpoint.pkl``) is written every minute of wall time and when the run
+    is interrupted (Ctrl-C, SIGTERM); ``resume=True`` continues from it.
+    """
     out = Path(out)
+    solver, entries = _load_checkpoint(out, case) if resume else (None, [])
+    scene = solver.scene if solver else scene_of(case)
+    probes = solver.probes if solver else probes_of(case)
     out.mkdir(parents=True, exist_ok=True)
     writer = SnapshotWriter(out) if case.run.snapshot_interval > 0 else None
+    if writer:
+        writer.entries = list(entries)
 
     def snap(solver: Solver, state) -> None:
         writer.write(solver.t, solver.x, solver.y, solver.u, solver.v, solver.rho,
                      state.p[: state.nf], solver.mu)
 
     t0 = time.time()
-    res = run(scene, probes, threads=case.sph.threads, progress=progress,
-              snapshot=snap if writer else None, snapshot_interval=case.run.snapshot_interval)
+    with _sigterm_as_interrupt():
+        res = run(scene, probes, threads=case.sph.threads, progress=progress,
+                  snapshot=snap if writer else None,
+                  snapshot_interval=case.run.snapshot_interval, solver=solver,
+                  checkpoint=lambda s: _save_checkpoint(out, case, s, writer))
     write_vtu(out / "final.vtu", res.x, res.y, res.u, res.v, res.rho, res.p, res.mu)
     if writer:
         writer.close()
@@ -119,6 +173,8 @@ def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False)
         "fluid_particle_steps_per_s": (res.fluid_particle_steps / res.wall_time
                                        if res.wall_time else 0.0),
         "binding_limit": binding,
+        "viscous_scheme": case.sph.viscous_scheme,
+        **res.extra,
         "limit_steps": res.limit_steps,
         "dt_min": res.dt_min,
         "dt_max": res.dt_max,
@@ -131,4 +187,5 @@ def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False)
                      "numba": numba.__version__},
     }
     write_json(out / "run.json", meta)
+    _checkpoint_path(out).unlink(missing_ok=True)
     return meta

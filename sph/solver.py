@@ -132,64 +132,93 @@ class Solver:
     # ------------------------------------------------------------------ the run
     def run(self, progress: Callable[[float, float, int, float, str], None] | None = None,
             snapshot: Callable[["Solver", State], None] | None = None,
-            snapshot_interval: float = 0.0) -> RunResult:
+            snapshot_interval: float = 0.0,
+            checkpoint: Callable[["Solver"], None] | None = None,
+            checkpoint_every: float = 60.0) -> RunResult:
+        """Run to the scene's end time (or on from a checkpoint: the loop state lives on self).
+
+        ``checkpoint(self)`` is called every ``checkpoint_every`` seconds of wall time and when
+        the run is interrupted (KeyboardInterrupt, or SIGTERM turned into one by the caller).
+        """
         sc = self.scene
-        rows: list[Row] = []
         eps = 1e-9
-        next_probe = [0.0 for _ in self.probes]
-        next_snap = 0.0 if snapshot_interval > 0 else math.inf
-        mass0 = float(self.m.sum())
+        if not hasattr(self, "rows"):  # a fresh run; a resumed one keeps its loop state
+            self.rows: list[Row] = []
+            self.next_probe = [0.0 for _ in self.probes]
+            self.next_snap = 0.0 if snapshot_interval > 0 else math.inf
+            self.mass0 = float(self.m.sum())
+            self.wall_before = 0.0
         t0 = time.perf_counter()
-        last_report = t0
-        while True:
-            due = [i for i, pr in enumerate(self.probes) if self.t >= next_probe[i] - eps]
-            finished = self.t >= sc.t_end - eps
-            snap_due = snapshot is not None and (self.t >= next_snap - eps or finished)
-            if due or snap_due or finished:
-                state = self.state()
-                for i in (range(len(self.probes)) if finished else due):
-                    pr = self.probes[i]
-                    rows.extend(pr.sample(state))
-                    next_probe[i] = (math.floor(self.t / pr.interval + eps) + 1) * pr.interval
-                if snap_due:
-                    snapshot(self, state)
-                    next_snap = (math.floor(self.t / snapshot_interval + eps) + 1) \
-                        * snapshot_interval
-            if finished:
-                break
-            self.advance_to(min(min(next_probe, default=sc.t_end), next_snap, sc.t_end))
-            if len(self.x) == 0:
-                raise SimulationError(f"no fluid particle left at t = {self.t:.6g} s")
-            now = time.perf_counter()
-            if progress is not None and now - last_report > 2.0:
-                counts = self.cnt[st.LIM0:st.LIM0 + 3]
-                progress(self.t, sc.t_end, self.steps, float(self.acc[st.DT_LOG]),
-                         LIMITS[int(np.argmax(counts))])
-                last_report = now
+        last_report = last_checkpoint = t0
+        try:
+            while True:
+                due = [i for i, pr in enumerate(self.probes)
+                       if self.t >= self.next_probe[i] - eps]
+                finished = self.t >= sc.t_end - eps
+                snap_due = snapshot is not None and (self.t >= self.next_snap - eps or finished)
+                if due or snap_due or finished:
+                    state = self.state()
+                    for i in (range(len(self.probes)) if finished else due):
+                        pr = self.probes[i]
+                        self.rows.extend(pr.sample(state))
+                        self.next_probe[i] = (math.floor(self.t / pr.interval + eps) + 1) \
+                            * pr.interval
+                    if snap_due:
+                        snapshot(self, state)
+                        self.next_snap = (math.floor(self.t / snapshot_interval + eps) + 1) \
+                            * snapshot_interval
+                if finished:
+                    break
+                self.advance_to(min(min(self.next_probe, default=sc.t_end), self.next_snap,
+                                    sc.t_end))
+                if len(self.x) == 0:
+                    raise SimulationError(f"no fluid particle left at t = {self.t:.6g} s")
+                now = time.perf_counter()
+                if progress is not None and now - last_report > 2.0:
+                    counts = self.cnt[st.LIM0:st.LIM0 + 3]
+                    progress(self.t, sc.t_end, self.steps, float(self.acc[st.DT_LOG]),
+                             LIMITS[int(np.argmax(counts))])
+                    last_report = now
+                if checkpoint is not None and now - last_checkpoint > checkpoint_every:
+                    self.wall_before += now - t0
+                    t0 = now
+                    checkpoint(self)
+                    last_checkpoint = now
+        except KeyboardInterrupt:
+            if checkpoint is not None:
+                self.wall_before += time.perf_counter() - t0
+                checkpoint(self)
+            raise
         p = sc.numerics.background_pressure + sc.numerics.sound_speed ** 2 * (
             self.rho - sc.density)
         limit_steps = {k: int(self.cnt[st.LIM0 + i]) for i, k in enumerate(LIMITS)}
-        return RunResult(rows, self.x, self.y, self.u, self.v, self.rho, p, self.mu, self.t,
-                         self.steps, time.perf_counter() - t0, float(self.acc[st.PSTEPS]),
-                         float(self.acc[st.FSTEPS]), self.ghosts_last, limit_steps, mass0,
+        wall = self.wall_before + time.perf_counter() - t0
+        return RunResult(self.rows, self.x, self.y, self.u, self.v, self.rho, p, self.mu,
+                         self.t, self.steps, wall, float(self.acc[st.PSTEPS]),
+                         float(self.acc[st.FSTEPS]), self.ghosts_last, limit_steps, self.mass0,
                          self.mass_out, int(self.cnt[st.CLAMPS]), float(self.acc[st.DTMIN]),
-                         float(self.acc[st.DTMAX]))
+                         float(self.acc[st.DTMAX]),
+                         {"viscous_solver_iterations": int(self.cnt[st.ITERS]),
+                          "viscous_solves_capped": int(self.cnt[st.CAPPED])})
 
 
 def run(scene: Scene, probes: list[Probe], threads: int = 0, progress: bool = False,
         snapshot: Callable[[Solver, State], None] | None = None,
-        snapshot_interval: float = 0.0) -> RunResult:
-    """Run ``scene`` to its end time; ``progress`` prints simulated time and ETA to stderr."""
-    solver = Solver(scene, probes, threads)
+        snapshot_interval: float = 0.0, solver: Solver | None = None,
+        checkpoint: Callable[[Solver], None] | None = None) -> RunResult:
+    """Run ``scene`` to its end time (or ``solver``, resumed from a checkpoint, to its end);
+    ``progress`` prints simulated time and ETA to stderr."""
+    solver = solver if solver is not None else Solver(scene, probes, threads)
     t_start = time.perf_counter()
+    t_first = solver.t
 
     def report(t: float, t_end: float, steps: int, dt: float, limit: str) -> None:
         el = time.perf_counter() - t_start
-        eta = el * (t_end - t) / t if t > 0 else math.nan
+        eta = el * (t_end - t) / (t - t_first) if t > t_first else math.nan
         print(f"\rsph {scene.name}: t = {t:.4f}/{t_end:g} s  step {steps}  dt {dt:.2e} s "
               f"({limit})  ETA {eta:6.0f} s", end="", file=sys.stderr, flush=True)
 
-    result = solver.run(report if progress else None, snapshot, snapshot_interval)
+    result = solver.run(report if progress else None, snapshot, snapshot_interval, checkpoint)
     if progress:
         print(file=sys.stderr)
     return result
