@@ -10,5 +10,8 @@ Usable on its own (it knows nothing about the ``compare`` package)::
 """
 from .generate import read_meta, template_dir, write_case
 from .params import FlumeParams, ParamError
+from .reader import final_alpha, read_rows
+from .runner import FoamError, FoamNotFound, run
 
-__all__ = ["FlumeParams", "ParamError", "write_case", "read_meta", "template_dir"]
+__all__ = ["FlumeParams", "ParamError", "write_case", "read_meta", "template_dir", "run",
+           "read_rows", "final_alpha", "FoamError", "FoamNotFound"]
