@@ -77,6 +77,20 @@ def build_parser() -> argparse.ArgumentParser:
     bu.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     bu.add_argument("--quiet", action="store_true", help="no progress line")
 
+    w = sub.add_parser("sweep", help="run the paper's Tables 1 and 2 for both codes (dask)")
+    w.add_argument("--slopes", default="10,20", help="comma-separated slopes (%%)")
+    w.add_argument("--heights", default="0,1,2,3,4,5", help="obstacle heights (cm)")
+    w.add_argument("--code", default="sph,foam", help="codes, comma-separated")
+    w.add_argument("--dx", type=float, help="resolution of each code run (m)")
+    w.add_argument("--t-end", type=float, help="simulated time (s)")
+    w.add_argument("--np", type=int, dest="ranks", help="MPI ranks per OpenFOAM case")
+    w.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    w.add_argument("--out", type=Path, default=Path("runs"), help="output folder")
+    w.add_argument("--fresh", action="store_true", help="run OpenFOAM even with a baseline")
+    w.add_argument("--scheduler", help="address of an existing dask scheduler")
+    w.add_argument("--workers", type=int, help="local workers (default: one per core)")
+    w.add_argument("--quiet", action="store_true", help="no progress lines")
+
     g = sub.add_parser("regress", help="rerun SPH baselines and compare (exit 1 on regression)")
     g.add_argument("--case", action="append", default=[], help="named case (repeatable; "
                    "default: every case with an SPH baseline)")
@@ -230,6 +244,32 @@ def cmd_regress(args: argparse.Namespace) -> int:
     return 1 if bad else 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from . import sweep
+    slopes = sweep.parse_list(args.slopes, "slopes")
+    heights = sweep.parse_list(args.heights, "heights")
+    codes = [c.strip() for c in args.code.split(",") if c.strip()]
+    bad = [c for c in codes if c not in CODES]
+    if bad or not codes:
+        raise UsageError(f"--code expects sph and/or foam, got {args.code!r}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers must be at least 1")
+    names = sweep.case_names(slopes, heights)
+    overrides = overrides_of(args)
+    for n in names:  # every case validates (with the overrides) before anything runs
+        cases.get(n, overrides)
+        _check_writable(args.out / n)
+    if "foam" in codes and args.fresh:
+        _runner("foam")
+    recs = sweep.run_sweep(names, codes, args.out, overrides, fresh=args.fresh,
+                           scheduler=args.scheduler, workers=args.workers,
+                           progress=not args.quiet)
+    dest = sweep.write_tables(args.out, sweep.tabulate(args.out, slopes, heights, codes))
+    failed = [r for r in recs if r["status"] == "failed"]
+    print(f"sweep: {len(recs) - len(failed)} of {len(recs)} runs finished; tables in {dest}")
+    return 1 if failed else 0
+
+
 def _runner(code: str):
     if code == "sph":
         from .sph_adapter import run_case
@@ -254,6 +294,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_baseline(args)
         if args.command == "regress":
             return cmd_regress(args)
+        if args.command == "sweep":
+            return cmd_sweep(args)
         return cmd_run(args)
     except (CaseError, UsageError) as e:
         msg = " ".join(str(e).split())  # one line, whatever user text the message quotes
