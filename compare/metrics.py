@@ -242,12 +242,19 @@ def _depth(run: Series, ref: Series, probe: str, aligns: list[Alignment], lo: fl
     return ms
 
 
+def momentum_floors(rho: float) -> tuple[float, float]:
+    """Momentum (kg/(m s)) and integrated momentum (kg/m) below which no flow passed a sensor:
+    1 mm of fluid at 0.1 m/s, and that for 0.1 s."""
+    floor = rho * DRY_DEPTH * 0.1
+    return floor, floor * 0.1
+
+
 def _momentum(run: Series, ref: Series, probe: str, hi: float, rho: float) -> list[Metric]:
-    floor = rho * DRY_DEPTH * 0.1  # kg/(m s): 1 mm of fluid at 0.1 m/s
+    m_floor, im_floor = momentum_floors(rho)
     ms = []
-    for q, fam, unit, fl in (("momentum", "momentum.at_tmax", "kg/(m s)", floor),
+    for q, fam, unit, fl in (("momentum", "momentum.at_tmax", "kg/(m s)", m_floor),
                              ("integrated_momentum", "integrated_momentum.at_tmax", "kg/m",
-                              floor * 0.1)):
+                              im_floor)):
         v = [F.value_at(*s.get(q, probe), hi) for s in (run, ref)]
         m = Metric(f"{fam}@{probe}", fam, unit, "rel", v[0], v[1])
         if None in v:

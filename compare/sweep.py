@@ -25,7 +25,8 @@ from . import baseline as B
 from . import cases
 from . import filters as F
 from .case import CaseError
-from .metrics import FILTER_WINDOW, filtered_peak, reference_flow
+from .metrics import (FILTER_WINDOW, filtered_peak, first_contact, momentum_floors,
+                      reference_flow)
 from .series import Series, atomic_write_text, read_csv, read_json
 
 CODES = ("sph", "foam")
@@ -139,17 +140,20 @@ def tabulate(out: Path, slopes: list[int], heights: list[int], codes: list[str]
                     continue
                 (sr, tr), (s0, t0) = run, ref
                 t_max = min(tr, t0)
+                floor = momentum_floors(case.fluid.density)[1]
                 t1 = []
                 for i in range(len(case.sensors.x)):
                     a = F.value_at(*sr.get("integrated_momentum", f"X{i + 1}"), t_max)
                     b = F.value_at(*s0.get("integrated_momentum", f"X{i + 1}"), t_max)
-                    t1.append(a / b if a is not None and b else None)
+                    # no ratio until the reference flow has passed the sensor
+                    t1.append(a / b if a is not None and b is not None and b > floor else None)
                 rows.append({"table": "table1", "slope": s, "height_cm": h, "source": code,
                              "values": t1, "T_max": t_max})
                 rf = reference_flow(s0, case, t_max)
                 pk = filtered_peak(sr, "pressure_max", 0.0, t_max, FILTER_WINDOW)
+                hit = all(c is not None and c <= t_max for c in map(first_contact, (sr, s0)))
                 for tab, key in (("table2_ref", "P_ref"), ("table2_th", "P_th")):
-                    v = pk[0] / rf[key] if pk and rf[key] else None
+                    v = pk[0] / rf[key] if hit and pk and rf[key] else None
                     rows.append({"table": tab, "slope": s, "height_cm": h, "source": code,
                                  "values": [v], "T_max": t_max})
             for tab in ("table1", "table2_ref", "table2_th"):

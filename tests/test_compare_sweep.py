@@ -88,3 +88,12 @@ def test_sweep_bad_input(tmp_path, capsys, argv, words):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and words in err, err
     assert not out.exists()
+
+
+def test_no_ratio_before_the_reference_flow_has_passed(tmp_path):
+    out = tmp_path / "runs"
+    for h in (0, 2):   # 0.3 s: no front at X1 (1.2 m) and no contact (0.4 s) yet
+        write_run(out / f"slope20_h{h}" / "foam", "foam",
+                  flume_series(t_end=0.3, contact=None), case_name=f"slope20_h{h}")
+    rows = [r for r in sweep.tabulate(out, [20], [2], ["foam"]) if r["source"] == "foam"]
+    assert len(rows) == 3 and all(v is None for r in rows for v in r["values"])
