@@ -275,6 +275,7 @@ def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
               ("fluid_particles_initial", "fluid particles"), ("cells", "cells"),
               ("ranks", "MPI ranks"), ("threads", "threads"),
               ("binding_limit", "binding time-step limit"),
+              ("particle_steps_per_s", "particle-steps per second"),
               ("openfoam_version", "OpenFOAM"), ("versions", "Python packages"),
               ("from_baseline", "taken from baseline")]
     rows = []
