@@ -110,7 +110,7 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
     """Window pressure (raw and filtered), a zoom on the rise, and the face force."""
     fig, axes = _fig(3, 1, h=2.8)
     ax_p, ax_z, ax_f = axes
-    top, contact = 0.0, []
+    top, contact, peaks = 0.0, [], []
     for code, s in runs.items():
         t, p = s.get("pressure_max", "obstacle")
         if not len(t):
@@ -120,6 +120,7 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
         rp = F.peak(t, p)
         fp = F.peak(tf, pf)
         top = max(top, fp[0])
+        peaks.append(fp[0])
         for ax in (ax_p, ax_z):
             ax.plot(t, p / 1e3, color=st["color"], lw=0.6, alpha=0.35,
                     label=f"{st['label']} raw (peak {rp[0] / 1e3:.3g} kPa)")
@@ -134,21 +135,26 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
         ax_f.plot(tF, fF, color=st["color"], lw=0.6, alpha=0.35)
         ax_f.plot(tFf, fFf, color=st["color"], ls=st["ls"], lw=2,
                   label=f"{st['label']} force ({window * 1e3:g} ms average)")
+    scale = "linear"
     if top > 0:
         for ax in (ax_p, ax_z):
             ax.set_ylim(min(0.0, ax.get_ylim()[0]), 1.5 * top / 1e3)
+        if len(peaks) == 2 and min(peaks) > 0 and max(peaks) / min(peaks) > 5:
+            scale = "symlog"  # peaks an order of magnitude apart: keep the smaller readable
+            for ax in (ax_p, ax_z):
+                ax.set_yscale("symlog", linthresh=1.0)
     if contact:
         ax_z.set_xlim(min(contact) - 0.01, max(contact) + 0.05)
         ax_z.set_title("zoom on the rise (dotted: first contact)", fontsize=9, loc="left")
     what = "obstacle window" if case.has_obstacle else "reference window (no obstacle)"
     ax_p.set_title(f"{case.name}: maximum gauge pressure in the {what} "
                    "(raw clipped at 1.5x the filtered peak)", fontsize=9, loc="left")
-    ax_p.legend(fontsize=7, ncol=2, loc="upper right")
+    ax_p.legend(fontsize=7, ncol=2, loc="upper left")
     for ax in (ax_p, ax_z):
-        ax.set_ylabel("pressure (kPa)")
+        ax.set_ylabel("pressure (kPa)" + (", symlog" if scale == "symlog" else ""))
     ax_f.set_ylabel("force (N/m)")
     ax_f.set_title("force on the upstream face (per unit width)", fontsize=9, loc="left")
-    ax_f.legend(fontsize=7, loc="upper right")
+    ax_f.legend(fontsize=7, loc="upper left")
     ax_f.set_xlabel("time since release t (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
