@@ -129,15 +129,19 @@ def arrival_time(t: np.ndarray, front: np.ndarray, x: float) -> float | None:
     return float(t[i - 1] + (x - f0) / (f1 - f0) * (t[i] - t[i - 1]))
 
 
-def alignments(sph: Series, foam: Series, x1: float) -> list[Alignment]:
-    """The raw alignment and the one on the first arrival of the front at ``x1``."""
+def alignments(sph: Series, foam: Series, x1: float,
+               labels: tuple[str, str] = ("SPH", "VOF")) -> list[Alignment]:
+    """The raw alignment and the one on the first arrival of the front at ``x1``.
+
+    ``labels`` name the two runs in the reason given when the alignment is not available.
+    """
     raw = Alignment("raw", 0.0)
     ts, fs = sph.get("front", "bed")
     tf, ff = foam.get("front", "bed")
     a_s, a_f = arrival_time(ts, fs, x1), arrival_time(tf, ff, x1)
     if a_s is None or a_f is None:
         who = ("neither front reaches" if a_s is None and a_f is None else
-               f"the {'SPH' if a_s is None else 'VOF'} front does not reach")
+               f"the {labels[0] if a_s is None else labels[1]} front does not reach")
         return [raw, Alignment("arrival", None, f"{who} X1 = {x1:g} m in its run")]
     return [raw, Alignment("arrival", a_f - a_s)]
 

@@ -122,7 +122,8 @@ def _has(s: Series, quantity: str, probe: str) -> bool:
 
 def compare(run: Series, ref: Series, case: Case, tolerances: dict[str, dict[str, Any]],
             run_h0: Series | None = None, ref_h0: Series | None = None,
-            window: float = FILTER_WINDOW) -> Comparison:
+            window: float = FILTER_WINDOW, labels: tuple[str, str] = ("SPH", "VOF")
+            ) -> Comparison:
     """All metrics of ``run`` (usually SPH) against ``ref`` (VOF, or an SPH baseline).
 
     Parameters
@@ -137,6 +138,8 @@ def compare(run: Series, ref: Series, case: Case, tolerances: dict[str, dict[str
         The reference flows (no obstacle) of each side, for peak / P_ref and peak / P_th.
     window : float
         Moving-average window of the filtered pressure and force (s).
+    labels : (str, str)
+        Names of the two runs in the notes.
     """
     t_run, _ = run.get("front", "bed")
     t_ref, _ = ref.get("front", "bed")
@@ -145,17 +148,17 @@ def compare(run: Series, ref: Series, case: Case, tolerances: dict[str, dict[str
         raise ValueError("the two runs share no time (front/bed series do not overlap)")
     lo, hi = rng
     t_out = _outflow_time(run, ref, case, hi)
-    aligns = alignments(run, ref, case.sensors.x[0]) if case.sensors.x else [
+    aligns = alignments(run, ref, case.sensors.x[0], labels) if case.sensors.x else [
         Alignment("raw", 0.0), Alignment("arrival", None, "the case has no sensors")]
     ctx = {"t_common": [lo, hi], "T_max": hi, "t_end_run": float(t_run[-1]),
            "t_end_reference": float(t_ref[-1]), "front_until": t_out,
            "filter_window_s": window,
            "alignments": {a.name: {"offset_s": a.offset, "reason": a.reason} for a in aligns}}
     ms: list[Metric] = []
-    ms += _front(run, ref, case, aligns, lo, hi, t_out)
+    ms += _front(run, ref, case, aligns, lo, hi, t_out, labels[0])
     for i, xs in enumerate(case.sensors.x):
         probe = f"X{i + 1}"
-        ms += _depth(run, ref, probe, aligns, lo, hi)
+        ms += _depth(run, ref, probe, aligns, lo, hi, labels[0])
         ms += _momentum(run, ref, probe, hi, case.fluid.density)
     if _has(run, "pressure_max", "obstacle") and _has(ref, "pressure_max", "obstacle"):
         ms += _pressure(run, ref, window)
@@ -174,12 +177,12 @@ def _outflow_time(run: Series, ref: Series, case: Case, hi: float) -> float:
 
 
 def _front(run: Series, ref: Series, case: Case, aligns: list[Alignment], lo: float,
-           hi: float, t_out: float) -> list[Metric]:
+           hi: float, t_out: float, who: str) -> list[Metric]:
     ms = []
     for a in aligns:
         sfx = "" if a.name == "raw" else "_aligned"
         p = pair(run, ref, "front", "bed", a, t_max=t_out)
-        note = a.reason or (f"SPH shifted by {a.offset:+.4f} s" if a.name != "raw" else "")
+        note = a.reason or (f"{who} shifted by {a.offset:+.4f} s" if a.name != "raw" else "")
         if p is None or len(p) < 2:
             l2 = dmax = None
             note = note or "no common time"
@@ -214,7 +217,7 @@ def _arrival(run: Series, ref: Series, probe: str, xs: float, hi: float) -> Metr
 
 
 def _depth(run: Series, ref: Series, probe: str, aligns: list[Alignment], lo: float,
-           hi: float) -> list[Metric]:
+           hi: float, who: str) -> list[Metric]:
     peaks = [F.peak(*F.clip(*s.get("depth", probe), lo, hi)) for s in (run, ref)]
     if any(p is None for p in peaks):
         return [Metric(f"depth.peak@{probe}", "depth.peak", "m", "rel", None, None,
@@ -235,7 +238,7 @@ def _depth(run: Series, ref: Series, probe: str, aligns: list[Alignment], lo: fl
             m.value = float(np.sqrt(np.mean((p.sph - p.foam) ** 2)))
             m.diff = m.value / max(pr, DRY_DEPTH)
             m.note = "diff = RMS / reference peak" + (
-                f"; SPH shifted by {a.offset:+.4f} s" if a.name != "raw" else "")
+                f"; {who} shifted by {a.offset:+.4f} s" if a.name != "raw" else "")
         ms.append(m)
     ms.append(Metric(f"depth.peak@{probe}", "depth.peak", "m", "rel", pv, pr))
     ms.append(Metric(f"depth.t_peak@{probe}", "depth.t_peak", "s", "abs", tv, tr))

@@ -65,33 +65,39 @@ def h0_case(case: Case) -> Case | None:
     return from_dict(data)
 
 
-def h0_references(case: Case, case_dir: Path, openfoam: str | None
+def _sibling(ref: Case, code: str, case_dir: Path) -> tuple[Series | None, str]:
+    """The h0 run of ``code`` beside ``case_dir`` (``<out>/<h0 case>/<code>``) if it matches."""
+    sib = Path(case_dir).parent / ref.name / code
+    if not (sib / "run.json").is_file():
+        return None, f"no run in {sib}"
+    made = loads(read_json(sib / "run.json")["case_toml"])
+    if B.key(made, code) != B.key(ref, code):
+        return None, f"{sib} has other settings ({B.differences(made, ref, code)})"
+    return read_csv(sib / "series.csv"), f"from {sib}"
+
+
+def h0_references(cases_: dict[str, Case], case_dir: Path, openfoam: str | None
                   ) -> tuple[Series | None, Series | None, str]:
-    """The h0 series of each code (SPH: a sibling run folder; VOF: its baseline) and a note."""
-    ref = h0_case(case)
-    if ref is None:
-        return None, None, "not needed (no obstacle)"
+    """The reference flows (h0) of each code and a note on where they came from.
+
+    Each code's h0 is its own case with obstacle height 0: a matching run beside
+    ``case_dir`` (as ``compare sweep`` leaves them), else, for VOF, the stored baseline.
+    """
+    found: dict[str, Series | None] = {"sph": None, "foam": None}
     notes = []
-    sph_s = None
-    sib = Path(case_dir).parent / ref.name / "sph"
-    if (sib / "run.json").is_file():
-        made = loads(read_json(sib / "run.json")["case_toml"])
-        if B.key(made, "sph") == B.key(ref, "sph"):
-            sph_s = read_csv(sib / "series.csv")
-            notes.append(f"SPH from {sib}")
-        else:
-            notes.append(f"SPH {sib} has other settings ({B.differences(made, ref, 'sph')})")
-    else:
-        notes.append(f"SPH: no run in {sib} (run `compare run --case {ref.name} --code sph` "
-                     "with the same options)")
-    foam_s = None
-    try:
-        base = B.load(ref, "foam", openfoam_version=openfoam)
-        foam_s = base.series
-        notes.append(f"VOF from baseline {base.path}")
-    except B.BaselineError as e:
-        notes.append(f"VOF: {e}")
-    return sph_s, foam_s, "; ".join(notes)
+    for code, case in cases_.items():
+        ref = h0_case(case)
+        if ref is None:
+            return None, None, "not needed (no obstacle)"
+        found[code], note = _sibling(ref, code, case_dir)
+        if found[code] is None and code == "foam":
+            try:
+                base = B.load(ref, "foam", openfoam_version=openfoam)
+                found[code], note = base.series, f"from baseline {base.path}"
+            except B.BaselineError as e:
+                note = f"{note}; {e}"
+        notes.append(f"{code.upper() if code == 'sph' else 'VOF'} {note}")
+    return found["sph"], found["foam"], "; ".join(notes)
 
 
 def render_report(case_dir: Path) -> dict[str, Any]:
@@ -100,8 +106,8 @@ def render_report(case_dir: Path) -> dict[str, Any]:
     runs = load_runs(Path(case_dir))
     if not runs:
         raise CaseError(f"{case_dir} holds no sph/ or foam/ run to report on")
-    case = (runs.get("sph") or runs["foam"]).case
-    s_h0, f_h0, note = h0_references(case, case_dir, installed_openfoam())
+    s_h0, f_h0, note = h0_references({c: r.case for c, r in runs.items()}, case_dir,
+                                     installed_openfoam())
     return render(case_dir, s_h0, f_h0, note)
 
 
@@ -197,7 +203,8 @@ def regress_case(name: str, workdir: Path, progress: bool) -> Regression:
     out = workdir / name / "sph"
     sph_runner()(case, out, progress=progress, resume=False)
     new = read_csv(out / "series.csv")
-    r = Regression(name, compare(new, old.series, case, load_tolerances("self")), notes=notes)
+    r = Regression(name, compare(new, old.series, case, load_tolerances("self"),
+                                 labels=("new SPH", "baseline SPH")), notes=notes)
     if vof is not None:
         cross = load_tolerances("cross")
         r.cross_new = compare(new, vof.series, case, cross)

@@ -164,12 +164,13 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
 
 def snapshot(case: Case, particles: dict[str, np.ndarray] | None, t: float,
              vof: dict[str, np.ndarray] | None = None, foam: Series | None = None,
-             ax=None) -> Figure | None:
+             ax=None, x_max: float | None = None) -> Figure | None:
     """SPH particles coloured by pressure over the VOF free surface at one time.
 
     ``vof`` is the foam adapter's ``final_alpha.npz`` (cell centres, alpha), drawn as the
     alpha = 0.5 contour when its time matches ``t``; otherwise the VOF front and sensor
-    depths at ``t`` (from its series) are marked.
+    depths at ``t`` (from its series) are marked. ``x_max`` fixes the right edge (the same
+    for every snapshot of a report); by default it follows the fluid.
     """
     fig = None
     if ax is None:
@@ -193,7 +194,7 @@ def snapshot(case: Case, particles: dict[str, np.ndarray] | None, t: float,
         label = "VOF alpha = 0.5 (orange line)"
     elif foam is not None:
         tf, xf = foam.get("front", "bed")
-        if len(tf) and tf[0] - 0.011 <= t <= tf[-1] + 1e-9:
+        if len(tf) and tf[0] - 1e-9 <= t <= tf[-1] + 1e-9:  # no extrapolation
             xv = float(np.interp(t, tf, xf))
             ax.axvline(xv, color="tab:orange", ls="--", lw=1.5)
             xmax = max(xmax, xv)
@@ -208,7 +209,7 @@ def snapshot(case: Case, particles: dict[str, np.ndarray] | None, t: float,
         ob = case.obstacle
         ax.add_patch(plt.Rectangle((ob.x, 0), ob.thickness, ob.height, color="0.2"))
     ax.axhline(0, color="k", lw=1)
-    ax.set_xlim(0, min(case.flume.length, xmax + 0.1))
+    ax.set_xlim(0, min(case.flume.length, (x_max if x_max is not None else xmax) + 0.1))
     ax.set_ylim(-0.01, case.reservoir.depth * 1.1)
     ax.set_aspect("equal")
     ax.set_title(f"t = {t:.3g} s   {label}", fontsize=9, loc="left")

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from . import filters as F
 from . import plots
 from .baseline import replace_dir
 from .case import Case, loads
@@ -178,9 +179,16 @@ def _snapshots(runs: dict[str, Run], case: Case):
     if len(items) > MAX_SNAPSHOTS:
         pick = np.unique(np.linspace(0, len(items) - 1, MAX_SNAPSHOTS).round().astype(int))
         items = [items[i] for i in pick]
+    if not items:
+        return
+    t_last = max(t for t, _ in items)
+    reach = [float(F.clip(*r.series.get("front", "bed"), 0.0, t_last)[1].max(initial=0.0))
+             for r in runs.values()]
+    x_max = max(reach + [case.obstacle.x + case.obstacle.thickness if case.has_obstacle
+                         else 0.0])
     for t, path in items:
         yield t, plots.snapshot(case, _read_vtu(path) if path else None, t, vof,
-                                foam.series if foam else None)
+                                foam.series if foam else None, x_max=x_max)
 
 
 def _pvd(sph_dir: Path) -> list[tuple[float, Path]]:

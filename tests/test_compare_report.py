@@ -99,3 +99,27 @@ def test_dambreak_report_has_the_experiment(tmp_path):
     doc = render(root)
     assert "front_rms_raw" in doc["experiment"]["sph"]
     assert "Martin & Moyce" in (root / "report" / "report.md").read_text()
+
+
+def test_design_summary_uses_the_reference_flows_beside_the_run(tmp_path, monkeypatch):
+    import math
+
+    from compare import pipeline
+    monkeypatch.setattr(pipeline, "installed_openfoam", lambda: None)
+    box = (lambda p: (lambda t: np.where(t >= 0.4, p, 0.0)))
+    runs = tmp_path / "runs"
+    for code in ("sph", "foam"):
+        write_run(runs / "slope20_h0" / code, code, flume_series(pressure=box(1000.0)),
+                  case_name="slope20_h0")
+    write_run(runs / "slope20_h5" / "sph", "sph", flume_series(pressure=box(3000.0)))
+    write_run(runs / "slope20_h5" / "foam", "foam", flume_series(pressure=box(2000.0)))
+    doc = pipeline.render_report(runs / "slope20_h5")
+    by = {m["name"]: m for m in doc["comparison"]["metrics"]}
+    assert by["pressure.peak_over_pref"]["value"] == pytest.approx(3.0, rel=1e-6)
+    assert by["pressure.peak_over_pref"]["reference"] == pytest.approx(2.0, rel=1e-6)
+    assert by["pressure.peak_over_pth"]["value"] == pytest.approx(3000 / 8000, rel=1e-6)
+    assert "from " + str(runs / "slope20_h0" / "sph") in doc["h0"]
+    md = (runs / "slope20_h5" / "report" / "report.md").read_text()
+    k = 3000 / (2000 * 9.81 * math.cos(math.atan(0.2)) * 0.04)
+    assert f"| SPH | 3000 | 1000 | 8000 | {k:.4g} | 0.375 |" in md
+    assert "peak / P_ref = 3.89" in md      # the paper's value for 20 %, 5 cm
