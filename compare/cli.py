@@ -1,9 +1,10 @@
 """Command line: ``compare cases``, ``compare run``, ``compare report``, ``compare baseline
-update``, ``compare regress``.
+update``, ``compare regress``, ``compare sweep``.
 
 ``compare run`` without ``--code`` is the comparison: SPH runs, the VOF side comes from the
 stored baseline when it matches the case (else, or with ``--fresh``, OpenFOAM runs; without
-OpenFOAM a missing or mismatched baseline is an error), then the report is written. ``--code sph|foam|both`` runs codes alone. Every bad input (case file, option,
+OpenFOAM a missing or mismatched baseline is an error), then the report is written.
+``--code sph|foam|both`` runs codes alone. Every bad input (case file, option,
 geometry, missing OpenFOAM, missing or mismatched baseline, an existing result) ends with one
 line on stderr and exit status 2, before anything is written. ``compare regress`` exits 1 on a
 regression.

@@ -321,7 +321,7 @@ def _pressure(run: Series, ref: Series, window: float) -> list[Metric]:
         Metric("pressure.rise_time", "pressure.rise_time", "s", "abs", *rise(raw),
                note="first contact to raw peak; never gated"),
         Metric("pressure.rise_time_filtered", "pressure.rise_time_filtered", "s", "abs",
-               *rise(filt), note=f"first contact to filtered peak; never gated"),
+               *rise(filt), note="first contact to filtered peak; never gated"),
         Metric("pressure.residual", "pressure.residual", "Pa", "rel", *resid,
                note=f"mean window maximum over the last {window * 1000:g} ms before "
                     f"{hi:.3g} s"),

@@ -8,7 +8,7 @@ import pytest
 from compare import baseline as B
 from compare import cases, pipeline
 from compare.cli import main
-from compare.series import read_json, write_csv
+from compare.series import read_json
 
 from compare_util import flume_series, write_run
 
