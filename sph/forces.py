@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernel import dw_dr
+from .kernel import sigma2d
 from .neighbours import min_image, neighbour_cell
 from .rheology import apparent_viscosity, strain_rate
 
@@ -70,6 +70,16 @@ def crosses_rect(ax, ay, bx, by, r):
 
 
 @njit(cache=True, inline="always")
+def grad_factor(r, inv_h, kfac):
+    """(dW/dr) / r of the cubic spline, with inv_h = 1/h and kfac = sigma / h hoisted."""
+    q = r * inv_h
+    if q < 1.0:
+        return kfac * (-3.0 + 2.25 * q) * inv_h
+    t = 2.0 - q
+    return -kfac * 0.75 * t * t / r
+
+
+@njit(cache=True, inline="always")
 def blocked(a, b, near, anchor, rects):
     """Whether the pair (a, b) sees each other through an obstacle."""
     if near[a] == 0 or near[b] == 0:
@@ -90,6 +100,8 @@ def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, ord
     """
     support2 = 4.0 * h * h
     period = grid[6]
+    inv_h, kfac = 1.0 / h, sigma2d(h) / h
+    has_rects = rects.shape[0] > 0
     mu_big = 0.0
     for a in prange(nf):
         xa, ya, ua, va = x[a], y[a], u[a], v[a]
@@ -113,10 +125,10 @@ def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, ord
                     r2 = dx * dx + dy * dy
                     if r2 >= support2 or r2 == 0.0:
                         continue
-                    if blocked(a, b, near, anchor, rects):
+                    if has_rects and blocked(a, b, near, anchor, rects):
                         continue
                     r = math.sqrt(r2)
-                    f = dw_dr(r, h) / r
+                    f = grad_factor(r, inv_h, kfac)
                     wx, wy = f * dx, f * dy
                     du, dv = ua - u[b], va - v[b]
                     dr += m[b] * (du * wx + dv * wy)
@@ -161,6 +173,8 @@ def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, 
     stress = viscous and not laplacian
     support2 = 4.0 * h * h
     period = grid[6]
+    inv_h, kfac = 1.0 / h, sigma2d(h) / h
+    has_rects = rects.shape[0] > 0
     for a in prange(nf):
         xa, ya, ua, va, ra = x[a], y[a], u[a], v[a], rho[a]
         sxa, sya, sxya = -p[a], -p[a], 0.0
@@ -185,10 +199,10 @@ def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, 
                     r2 = dx * dx + dy * dy
                     if r2 >= support2 or r2 == 0.0:
                         continue
-                    if blocked(a, b, near, anchor, rects):
+                    if has_rects and blocked(a, b, near, anchor, rects):
                         continue
                     r = math.sqrt(r2)
-                    f = dw_dr(r, h) / r
+                    f = grad_factor(r, inv_h, kfac)
                     wx, wy = f * dx, f * dy
                     rb = rho[b]
                     k = m[b] / (ra * rb)
