@@ -103,7 +103,10 @@ def h0_references(cases_: dict[str, Case], case_dir: Path, openfoam: str | None
 def render_report(case_dir: Path) -> dict[str, Any]:
     """Re-render ``<case_dir>/report`` from the runs already there."""
     from .report import load_runs, render
-    runs = load_runs(Path(case_dir))
+    try:
+        runs = load_runs(Path(case_dir))
+    except (OSError, ValueError, KeyError) as e:  # a damaged run.json or series.csv
+        raise CaseError(f"{case_dir}: cannot read its runs ({type(e).__name__}: {e})") from None
     if not runs:
         raise CaseError(f"{case_dir} holds no sph/ or foam/ run to report on")
     s_h0, f_h0, note = h0_references({c: r.case for c, r in runs.items()}, case_dir,

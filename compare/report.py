@@ -70,14 +70,18 @@ def render(case_dir: Path, sph_h0: Series | None = None, foam_h0: Series | None 
         raise FileNotFoundError(f"{case_dir} holds no sph/ or foam/ run (series.csv + run.json)")
     case = (runs.get("sph") or runs["foam"]).case
     comp: Comparison | None = None
+    why_not = ""
     if len(runs) == 2:
-        comp = compare(runs["sph"].series, runs["foam"].series, case,
-                       load_tolerances("cross"), sph_h0, foam_h0)
+        try:
+            comp = compare(runs["sph"].series, runs["foam"].series, case,
+                           load_tolerances("cross"), sph_h0, foam_h0)
+        except ValueError as e:  # e.g. the two runs share no time
+            why_not = str(e)
     doc: dict[str, Any] = {
         "case": case.name, "generated_utc": _now(),
         "codes": {c: _run_summary(r) for c, r in runs.items()},
         "comparison": comp.as_dict() if comp else None,
-        "verdict": _overall(comp), "h0": h0_notes,
+        "verdict": _overall(comp, why_not), "h0": h0_notes,
         "experiment": _experiment(runs, case)}
     tmp = case_dir / f".report.new-{os.getpid()}"
     tmp.mkdir(parents=True, exist_ok=False)
@@ -97,9 +101,9 @@ def _now() -> str:
     return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def _overall(comp: Comparison | None) -> str:
+def _overall(comp: Comparison | None, why_not: str = "") -> str:
     if comp is None:
-        return "no comparison (one code only)"
+        return f"no comparison ({why_not or 'one code only'})"
     failed = comp.failed()
     n_pass = sum(m.verdict == "pass" for m in comp.metrics)
     return (f"{len(failed)} failed, {n_pass} passed" +

@@ -123,3 +123,15 @@ def test_design_summary_uses_the_reference_flows_beside_the_run(tmp_path, monkey
     k = 3000 / (2000 * 9.81 * math.cos(math.atan(0.2)) * 0.04)
     assert f"| SPH | 3000 | 1000 | 8000 | {k:.4g} | 0.375 |" in md
     assert "peak / P_ref = 3.89" in md      # the paper's value for 20 %, 5 cm
+
+
+def test_damaged_or_disjoint_runs(tmp_path, capsys):
+    root = tmp_path / "slope20_h5"
+    write_run(root / "sph", "sph", flume_series(t_end=0.3))
+    write_run(root / "foam", "foam", flume_series(t_end=0.8, t0=0.5))  # no common time
+    doc = render(root)
+    assert doc["comparison"] is None and "share no time" in doc["verdict"]
+    (root / "sph" / "run.json").write_text("{broken")
+    assert main(["report", str(root)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot read its runs" in err
