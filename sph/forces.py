@@ -21,7 +21,8 @@ A wall does not pull a particle that moves into it: in a fluid-ghost pair that a
 the pressure sum P_a + P_g is clipped at zero, since a free-surface particle in tension (the
 surge tip) would otherwise be sucked through the bed by its own image. Clipping every pair
 instead detaches a collapsing column from its wall (measured). Pairs whose line of sight crosses a solid obstacle are skipped (a thin wall is thinner than the
-kernel support); only pairs where both ends are flagged near an obstacle are tested.
+kernel support); only pairs where both ends are flagged near an obstacle are tested. The pairs
+are found once per step (``pair_list``) and every pass reads them.
 """
 from __future__ import annotations
 
@@ -90,26 +91,26 @@ def blocked(a, b, near, anchor, rects):
     return False
 
 
-@njit(cache=True, parallel=True, inline="always")
-def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, order,
-                            near, anchor, rects, rheo, drho, grad, mu, txx, txy, tyy):
-    """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
+MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % compression
 
-    ``rheo`` = (K, n, tau_c, mu_max); ``grad`` rows are (du/dx, du/dy, dv/dx, dv/dy).
-    Returns the largest viscosity found.
+
+@njit(cache=True, parallel=True, inline="always")
+def pair_list(nf, x, y, h, grid, cell_of, start, order, near, anchor, rects, nbr, pdx, pdy,
+              pr2, pf, count):
+    """Neighbours of each fluid particle a within the support 2h that it sees (not through an
+    obstacle): ``nbr[a, :count[a]]``, with x_a - x_b (minimum image), r^2 and (dW/dr) / r.
+
+    Returns the largest neighbour count (more than ``nbr.shape[1]`` means overflow: the pairs
+    past the end were dropped and the caller must stop).
     """
     support2 = 4.0 * h * h
     period = grid[6]
     inv_h, kfac = 1.0 / h, sigma2d(h) / h
     has_rects = rects.shape[0] > 0
-    mu_big = 0.0
+    kmax = nbr.shape[1]
     for a in prange(nf):
-        xa, ya, ua, va = x[a], y[a], u[a], v[a]
-        dr = 0.0
-        g00 = 0.0
-        g01 = 0.0
-        g10 = 0.0
-        g11 = 0.0
+        xa, ya = x[a], y[a]
+        k = 0
         ca = cell_of[a]
         for dj in range(-1, 2):
             for di in range(-1, 2):
@@ -127,16 +128,42 @@ def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, ord
                         continue
                     if has_rects and blocked(a, b, near, anchor, rects):
                         continue
-                    r = math.sqrt(r2)
-                    f = grad_factor(r, inv_h, kfac)
-                    wx, wy = f * dx, f * dy
-                    du, dv = ua - u[b], va - v[b]
-                    dr += m[b] * (du * wx + dv * wy)
-                    vb = m[b] / rho[b]
-                    g00 -= vb * du * wx
-                    g01 -= vb * du * wy
-                    g10 -= vb * dv * wx
-                    g11 -= vb * dv * wy
+                    if k < kmax:
+                        nbr[a, k] = b
+                        pdx[a, k] = dx
+                        pdy[a, k] = dy
+                        pr2[a, k] = r2
+                        pf[a, k] = grad_factor(math.sqrt(r2), inv_h, kfac)
+                    k += 1
+        count[a] = k
+    return count.max() if nf > 0 else 0
+
+
+@njit(cache=True, parallel=True, inline="always")
+def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pf, drho, grad, mu,
+                            txx, txy, tyy):
+    """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
+
+    ``rheo`` = (K, n, tau_c, mu_max); ``grad`` rows are (du/dx, du/dy, dv/dx, dv/dy).
+    Returns the largest viscosity found.
+    """
+    for a in prange(nf):
+        ua, va = u[a], v[a]
+        dr = 0.0
+        g00 = 0.0
+        g01 = 0.0
+        g10 = 0.0
+        g11 = 0.0
+        for k in range(count[a]):
+            b = nbr[a, k]
+            wx, wy = pf[a, k] * pdx[a, k], pf[a, k] * pdy[a, k]
+            du, dv = ua - u[b], va - v[b]
+            dr += m[b] * (du * wx + dv * wy)
+            vb = m[b] / rho[b]
+            g00 -= vb * du * wx
+            g01 -= vb * du * wy
+            g10 -= vb * dv * wx
+            g11 -= vb * dv * wy
         drho[a] = dr
         grad[a, 0] = g00
         grad[a, 1] = g01
@@ -148,6 +175,7 @@ def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, ord
         txx[a] = 2.0 * mua * dxx
         txy[a] = 2.0 * mua * dxy
         tyy[a] = 2.0 * mua * dyy
+    mu_big = 0.0
     for a in range(nf):
         if mu[a] > mu_big:
             mu_big = mu[a]
@@ -155,9 +183,8 @@ def continuity_and_gradient(nf, x, y, u, v, rho, m, h, grid, cell_of, start, ord
 
 
 @njit(cache=True, parallel=True, inline="always")
-def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy,
-             grid, cell_of, start, order, near, anchor, rects, viscous, laplacian, mu,
-             dudt, dvdt):
+def momentum(nf, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy, count, nbr,
+             pdx, pdy, pr2, pf, viscous, laplacian, mu, dudt, dvdt):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).
 
     ``viscous``: 0 inviscid; 1 viscous stress T in the stress form (the paper's); with
@@ -171,12 +198,8 @@ def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, 
     (ghosts: their parent's).
     """
     stress = viscous and not laplacian
-    support2 = 4.0 * h * h
-    period = grid[6]
-    inv_h, kfac = 1.0 / h, sigma2d(h) / h
-    has_rects = rects.shape[0] > 0
     for a in prange(nf):
-        xa, ya, ua, va, ra = x[a], y[a], u[a], v[a], rho[a]
+        ua, va, ra = u[a], v[a], rho[a]
         sxa, sya, sxya = -p[a], -p[a], 0.0
         if stress:
             sxa += txx[a]
@@ -184,53 +207,37 @@ def momentum(nf, x, y, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, 
             sxya = txy[a]
         ax = 0.0
         ay = 0.0
-        ca = cell_of[a]
-        for dj in range(-1, 2):
-            for di in range(-1, 2):
-                c = neighbour_cell(ca, di, dj, grid)
-                if c < 0:
-                    continue
-                for kk in range(start[c], start[c + 1]):
-                    b = order[kk]
-                    if b == a:
-                        continue
-                    dx = min_image(xa - x[b], period)
-                    dy = ya - y[b]
-                    r2 = dx * dx + dy * dy
-                    if r2 >= support2 or r2 == 0.0:
-                        continue
-                    if has_rects and blocked(a, b, near, anchor, rects):
-                        continue
-                    r = math.sqrt(r2)
-                    f = grad_factor(r, inv_h, kfac)
-                    wx, wy = f * dx, f * dy
-                    rb = rho[b]
-                    k = m[b] / (ra * rb)
-                    vr = (ua - u[b]) * dx + (va - v[b]) * dy
-                    pb = p[b]
-                    if b >= nf and vr < 0.0 and p[a] + pb < 0.0:
-                        pb = -p[a]  # a wall does not pull a particle that moves into it
-                    sxx = sxa - pb
-                    syy = sya - pb
-                    sxy = sxya
-                    if stress:
-                        sxx += txx[b]
-                        syy += tyy[b]
-                        sxy += txy[b]
-                    sxx *= k
-                    syy *= k
-                    sxy *= k
-                    if vr < 0.0:
-                        mu_ab = h * vr / (r2 + eta2)
-                        pi_ab = -alpha * c_sound * mu_ab / (0.5 * (ra + rb))
-                        sxx -= m[b] * pi_ab
-                        syy -= m[b] * pi_ab
-                    ax += sxx * wx + sxy * wy
-                    ay += sxy * wx + syy * wy
-                    if laplacian:
-                        mab = 4.0 * mu[a] * mu[b] / (mu[a] + mu[b])
-                        lv = m[b] * mab * (dx * wx + dy * wy) / (ra * rb * (r2 + eta2))
-                        ax += lv * (ua - u[b])
-                        ay += lv * (va - v[b])
+        for k in range(count[a]):
+            b = nbr[a, k]
+            dx, dy, r2, f = pdx[a, k], pdy[a, k], pr2[a, k], pf[a, k]
+            wx, wy = f * dx, f * dy
+            rb = rho[b]
+            kab = m[b] / (ra * rb)
+            vr = (ua - u[b]) * dx + (va - v[b]) * dy
+            pb = p[b]
+            if b >= nf and vr < 0.0 and p[a] + pb < 0.0:
+                pb = -p[a]  # a wall does not pull a particle that moves into it
+            sxx = sxa - pb
+            syy = sya - pb
+            sxy = sxya
+            if stress:
+                sxx += txx[b]
+                syy += tyy[b]
+                sxy += txy[b]
+            sxx *= kab
+            syy *= kab
+            sxy *= kab
+            if vr < 0.0:
+                mu_ab = h * vr / (r2 + eta2)
+                pi_ab = -alpha * c_sound * mu_ab / (0.5 * (ra + rb))
+                sxx -= m[b] * pi_ab
+                syy -= m[b] * pi_ab
+            ax += sxx * wx + sxy * wy
+            ay += sxy * wx + syy * wy
+            if laplacian:
+                mab = 4.0 * mu[a] * mu[b] / (mu[a] + mu[b])
+                lv = m[b] * mab * f * r2 / (ra * rb * (r2 + eta2))
+                ax += lv * (ua - u[b])
+                ay += lv * (va - v[b])
         dudt[a] = ax + gx
         dvdt[a] = ay + gy

@@ -15,69 +15,37 @@ conjugate gradients with a Jacobi preconditioner (Saad 2003, ch. 9), started fro
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit, prange
 
-from .forces import blocked
-from .kernel import dw_dr
-from .neighbours import min_image, neighbour_cell
-
-MAX_NEIGHBOURS = 96
-
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_system(nf, x, y, rho, m, mu, ghosts, dt, h, eta2, grid, cell_of, start, order,
-                   near, anchor, rects, col, coef, diag):
+def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pr2, pf, col, coef, diag):
     """Fill, for each fluid particle a, ``col[a, :]`` (fluid index, -1 past the end), the
     off-diagonal weights ``coef`` (dt |k_ab| s_b) and ``diag`` (1 + dt sum |k_ab|, own mirror
-    folded in). Returns the largest neighbour count (to detect overflow)."""
-    support2 = 4.0 * h * h
-    period = grid[6]
-    kmax = col.shape[1]
-    worst = np.zeros(nf, dtype=np.int64)
+    folded in), from the step's pair list (see ``forces.pair_list``)."""
     for a in prange(nf):
-        xa, ya, ra = x[a], y[a], rho[a]
+        ra = rho[a]
         d = 1.0
         k = 0
-        ca = cell_of[a]
-        for dj in range(-1, 2):
-            for di in range(-1, 2):
-                c = neighbour_cell(ca, di, dj, grid)
-                if c < 0:
-                    continue
-                for kk in range(start[c], start[c + 1]):
-                    b = order[kk]
-                    if b == a:
-                        continue
-                    dx = min_image(xa - x[b], period)
-                    dy = ya - y[b]
-                    r2 = dx * dx + dy * dy
-                    if r2 >= support2 or r2 == 0.0:
-                        continue
-                    if blocked(a, b, near, anchor, rects):
-                        continue
-                    r = math.sqrt(r2)
-                    mab = 4.0 * mu[a] * mu[b] / (mu[a] + mu[b])
-                    w = -dt * m[b] * mab * dw_dr(r, h) * r / (ra * rho[b] * (r2 + eta2))
-                    d += w
-                    j, s = b, 1.0
-                    if b >= nf:
-                        j, s = int(ghosts[b - nf, 2]), ghosts[b - nf, 6]
-                    if j == a:
-                        d -= w * s
-                    elif k < kmax:
-                        col[a, k] = j
-                        coef[a, k] = w * s
-                        k += 1
-                    else:
-                        k += 1
+        for q in range(count[a]):
+            b = nbr[a, q]
+            r2 = pr2[a, q]
+            mab = 4.0 * mu[a] * mu[b] / (mu[a] + mu[b])
+            w = -dt * m[b] * mab * pf[a, q] * r2 / (ra * rho[b] * (r2 + eta2))
+            d += w
+            j, s = b, 1.0
+            if b >= nf:
+                j, s = int(ghosts[b - nf, 2]), ghosts[b - nf, 6]
+            if j == a:
+                d -= w * s
+            else:
+                col[a, k] = j
+                coef[a, k] = w * s
+                k += 1
         diag[a] = d
-        worst[a] = k
-        if k < kmax:
+        if k < col.shape[1]:
             col[a, k] = -1
-    return worst.max()
 
 
 @njit(cache=True, parallel=True, inline="always")

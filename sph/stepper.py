@@ -28,9 +28,9 @@ import math
 import numpy as np
 from numba import njit
 
-from .forces import continuity_and_gradient, momentum
+from .forces import MAX_PAIRS, continuity_and_gradient, momentum, pair_list
 from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress
-from .implicit import MAX_NEIGHBOURS, solve, viscous_system
+from .implicit import solve, viscous_system
 from .neighbours import build_cells
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH = range(15)
@@ -129,10 +129,19 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex
     gh, X, Y, U, V, R, P, M, grid, cell_of, start, order, anchor, near = neighbourhood(
         x, y, u, v, rho, m, prm, segments, concave, convex, rects)
     nf, n = x.shape[0], X.shape[0]
+    nbr = np.empty((nf, MAX_PAIRS), dtype=np.int64)
+    pdx, pdy, pr2, pf = (np.empty((nf, MAX_PAIRS)), np.empty((nf, MAX_PAIRS)),
+                         np.empty((nf, MAX_PAIRS)), np.empty((nf, MAX_PAIRS)))
+    count = np.empty(nf, dtype=np.int64)
+    most = pair_list(nf, X, Y, prm[H], grid, cell_of, start, order, near, anchor, rects, nbr,
+                     pdx, pdy, pr2, pf, count)
+    if most > MAX_PAIRS:
+        raise RuntimeError("a particle has more neighbours than the pair list holds "
+                           "(compressed far beyond the weakly compressible range)")
     drho, mu, grad = np.empty(nf), np.zeros(nf), np.empty((nf, 4))
     txx, txy, tyy = np.zeros(n), np.zeros(n), np.zeros(n)
-    mu_big = continuity_and_gradient(nf, X, Y, U, V, R, M, prm[H], grid, cell_of, start, order,
-                                     near, anchor, rects, rheo, drho, grad, mu, txx, txy, tyy)
+    mu_big = continuity_and_gradient(nf, U, V, R, M, rheo, count, nbr, pdx, pdy, pf, drho,
+                                     grad, mu, txx, txy, tyy)
     if acc[DT_LAST] > 0.0:
         update_density(rho, rho_acc, drho, prm, cnt, acc)
         c2 = prm[C] * prm[C]
@@ -148,7 +157,7 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex
     if flg[VISCOUS] and not flg[LAPLACIAN]:
         ghost_stress(gh, nf, grad, mu, txx, txy, tyy)
     return X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, \
-        tyy, mu_big, gh
+        tyy, mu_big, gh, (count, nbr, pdx, pdy, pr2, pf)
 
 
 @njit(cache=True)
@@ -211,16 +220,12 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, viscous):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, grid, cell_of, start, order, near,
-                  anchor, rects, u, v):
+def viscous_solve(nf, R, M, mu_all, gh, dt, prm, count, nbr, pr2, pf, u, v):
     """Backward-Euler viscous correction of (u, v) in place; returns the solver iterations."""
-    col = np.empty((nf, MAX_NEIGHBOURS), dtype=np.int64)
-    cf = np.empty((nf, MAX_NEIGHBOURS))
+    col = np.empty((nf, MAX_PAIRS), dtype=np.int64)
+    cf = np.empty((nf, MAX_PAIRS))
     diag = np.empty(nf)
-    worst = viscous_system(nf, X, Y, R, M, mu_all, gh, dt, prm[H], prm[ETA2], grid, cell_of,
-                           start, order, near, anchor, rects, col, cf, diag)
-    if worst > MAX_NEIGHBOURS:
-        raise RuntimeError("more neighbours than the implicit solver holds")
+    viscous_system(nf, R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pr2, pf, col, cf, diag)
     u_star, v_star = u.copy(), v.copy()
     return solve(u_star, v_star, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX)
 
@@ -243,13 +248,14 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     implicit = flg[IMPLICIT] != 0
     for _step in range(max_steps):
         X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, tyy, \
-            mu_big, gh = rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave,
+            mu_big, gh, pairs = rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave,
                            convex, rects, cnt, acc)
-        n = X.shape[0]
-        ng_last = n - nf
+        n_all = X.shape[0]
+        ng_last = n_all - nf
         dudt, dvdt = np.empty(nf), np.empty(nf)
-        momentum(nf, X, Y, U, V, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA], prm[ETA2],
-                 prm[GX], prm[GY], grid, cell_of, start, order, near, anchor, rects,
+        count, nbr, pdx, pdy, pr2, pf = pairs
+        momentum(nf, U, V, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA], prm[ETA2],
+                 prm[GX], prm[GY], count, nbr, pdx, pdy, pr2, pf,
                  flg[VISCOUS] != 0 and not implicit, flg[LAPLACIAN] != 0 and not implicit,
                  mu_all, dudt, dvdt)
         speed2 = 0.0
@@ -271,8 +277,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
-            n_its = viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, grid, cell_of, start,
-                                  order, near, anchor, rects, u, v)
+            n_its = viscous_solve(nf, R, M, mu_all, gh, dt, prm, count, nbr, pr2, pf, u, v)
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1
@@ -281,7 +286,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             y[i] += dt * v[i]
         acc[T] = t_cut if last else acc[T] + dt
         acc[DT_LAST] = dt
-        acc[PSTEPS] += n
+        acc[PSTEPS] += n_all
         acc[FSTEPS] += nf
         if not last:  # the step cut short to land on t_stop says nothing about stability
             acc[DTMIN] = min(acc[DTMIN], dt)
