@@ -89,6 +89,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "eta_factor": (float, 0.1, "eta = eta_factor * h in the artificial viscosity"),
         "viscous_scheme": (str, "explicit", "explicit | implicit (backward Euler, no viscous dt limit)"),
         "viscous_operator": (str, "laplacian", "laplacian (Morris 1997, default) | stress (the paper's sigma form)"),
+        "density_diffusion": (float, 0.0, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
         "threads": (int, 0, "numba threads; 0 = all cores"),
     },
     "foam": {
@@ -312,6 +313,7 @@ def _validate(d: dict[str, dict[str, Any]]) -> None:
                      ("foam", "write_interval"), ("foam", "max_delta_t")]:
         positive(sec, key)
     for sec, key in [("obstacle", "height"), ("obstacle", "x"), ("sph", "alpha"),
+                     ("sph", "density_diffusion"),
                      ("foam", "surface_tension"),
                      ("sph", "eta_factor"), ("run", "snapshot_interval"),
                      ("sph", "smoothing_interval"), ("sph", "threads")]:

@@ -140,11 +140,14 @@ def pair_list(nf, x, y, h, grid, cell_of, start, order, near, anchor, rects, nbr
 
 
 @njit(cache=True, parallel=True, inline="always")
-def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pf, drho, grad, mu,
-                            txx, txy, tyy):
+def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pr2, pf, delta_ch,
+                            eta2, drho, grad, mu, txx, txy, tyy):
     """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
 
     ``rheo`` = (K, n, tau_c, mu_max); ``grad`` rows are (du/dx, du/dy, dv/dx, dv/dy).
+    ``delta_ch`` = delta h c > 0 adds the density diffusion of Molteni & Colagrossi (2009),
+    delta h c sum_b V_b 2 (rho_a - rho_b) (x_ab . grad W) / (r^2 + eta^2), which damps the
+    pressure checkerboard that the symmetric pressure gradient cannot see (0: the paper).
     Returns the largest viscosity found.
     """
     for a in prange(nf):
@@ -160,6 +163,9 @@ def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pf, dr
             du, dv = ua - u[b], va - v[b]
             dr += m[b] * (du * wx + dv * wy)
             vb = m[b] / rho[b]
+            if delta_ch > 0.0:
+                r2 = pr2[a, k]
+                dr += delta_ch * vb * 2.0 * (rho[a] - rho[b]) * pf[a, k] * r2 / (r2 + eta2)
             g00 -= vb * du * wx
             g01 -= vb * du * wy
             g10 -= vb * dv * wx

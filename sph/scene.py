@@ -29,6 +29,7 @@ class Numerics:
     background_pressure: float = 0.0
     viscous_operator: str = "laplacian"  # "laplacian" (Morris 1997) or "stress" (the paper's)
     viscous_scheme: str = "explicit"     # "explicit" or "implicit" (laplacian only)
+    density_diffusion: float = 0.0       # delta of Molteni & Colagrossi (2009); 0 = the paper
 
     @property
     def h(self) -> float:

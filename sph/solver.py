@@ -70,7 +70,7 @@ class Solver:
                              num.alpha, (num.eta_factor * num.h) ** 2, scene.body_force[0],
                              scene.body_force[1], num.cfl, num.force_factor, num.viscous_factor,
                              d.length, d.height, d.length if d.periodic else 0.0,
-                             float(num.smoothing_interval)])
+                             float(num.smoothing_interval), num.density_diffusion])
         laplacian = viscous and num.viscous_operator == "laplacian"
         self.flg = np.array([viscous, laplacian, d.upstream_wall, d.downstream_wall,
                              d.top_wall, d.outflow, laplacian and num.viscous_scheme == "implicit"],

@@ -17,7 +17,7 @@ the state stops being finite, or once past ``t_stop``, when probes are due: they
 the end of the step that reaches their time, so no step is shortened for them.
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
-viscous_factor, length, height, period, smoothing_interval.
+viscous_factor, length, height, period, smoothing_interval, density diffusion delta.
 Flags (``flg``): viscous, laplacian, upstream wall, downstream wall, top wall, outflow,
 implicit viscosity (see ``implicit``).
 """
@@ -33,7 +33,8 @@ from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress
 from .implicit import solve, viscous_system
 from .neighbours import build_cells
 
-H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH = range(15)
+H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA = \
+    range(16)
 VISCOUS, LAPLACIAN, UPSTREAM, DOWNSTREAM, TOP, OUTFLOW, IMPLICIT = range(7)
 # counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound,
 # implicit-solve iterations (sum), solves that hit the iteration cap
@@ -140,8 +141,9 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex
                            "(compressed far beyond the weakly compressible range)")
     drho, mu, grad = np.empty(nf), np.zeros(nf), np.empty((nf, 4))
     txx, txy, tyy = np.zeros(n), np.zeros(n), np.zeros(n)
-    mu_big = continuity_and_gradient(nf, U, V, R, M, rheo, count, nbr, pdx, pdy, pf, drho,
-                                     grad, mu, txx, txy, tyy)
+    mu_big = continuity_and_gradient(nf, U, V, R, M, rheo, count, nbr, pdx, pdy, pr2, pf,
+                                     prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho, grad, mu,
+                                     txx, txy, tyy)
     if acc[DT_LAST] > 0.0:
         update_density(rho, rho_acc, drho, prm, cnt, acc)
         c2 = prm[C] * prm[C]

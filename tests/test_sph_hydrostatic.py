@@ -29,3 +29,13 @@ def test_particles_stay_put(tank):
     assert moved.max() < 0.1 * dx, moved.max()
     assert np.hypot(res.u, res.v).max() < 1e-3
     assert res.clamped == 0
+
+
+def test_density_diffusion_keeps_the_tank_at_rest():
+    """The delta-SPH option (Molteni & Colagrossi 2009) must not disturb hydrostatics."""
+    solver, res = run_named("hydrostatic", {"run.t_end": 0.2, "sph.density_diffusion": 0.1},
+                            with_probes=False)
+    deep = res.y < H - 3 * solver.scene.numerics.dx
+    ref = RHO * G * (H - res.y[deep])
+    assert (np.abs(res.p[deep] - ref) / ref).max() < 0.02
+    assert np.hypot(res.u, res.v).max() < 1e-3
