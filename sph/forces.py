@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .kernel import sigma2d
+from .kernel import grad_factor, sigma2d
 from .neighbours import min_image, neighbour_cell
 from .rheology import apparent_viscosity, strain_rate
 
@@ -68,16 +68,6 @@ def crosses_rect(ax, ay, bx, by, r):
                 if t < t1:
                     t1 = t
     return t0 < t1
-
-
-@njit(cache=True, inline="always")
-def grad_factor(r, inv_h, kfac):
-    """(dW/dr) / r of the cubic spline, with inv_h = 1/h and kfac = sigma / h hoisted."""
-    q = r * inv_h
-    if q < 1.0:
-        return kfac * (-3.0 + 2.25 * q) * inv_h
-    t = 2.0 - q
-    return -kfac * 0.75 * t * t / r
 
 
 @njit(cache=True, inline="always")

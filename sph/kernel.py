@@ -44,3 +44,13 @@ def dw_dr(r: float, h: float) -> float:
         t = 2.0 - q
         return -sigma2d(h) / h * 0.75 * t * t
     return 0.0
+
+
+@njit(cache=True, inline="always")
+def grad_factor(r, inv_h, kfac):
+    """(dW/dr) / r of the cubic spline, with inv_h = 1/h and kfac = sigma / h hoisted."""
+    q = r * inv_h
+    if q < 1.0:
+        return kfac * (-3.0 + 2.25 * q) * inv_h
+    t = 2.0 - q
+    return -kfac * 0.75 * t * t / r

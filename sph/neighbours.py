@@ -1,5 +1,6 @@
 """Cell-list neighbour search, O(N): particles binned in square cells of side >= 2h.
 
+The grid is an array (x0, y0, sx, sy, ncx, ncy, period) made by ``stepper.make_grid``;
 ``build_cells`` sorts particle indices by cell (a counting sort, O(N)); the force loops then
 visit the 3 x 3 block of cells around each particle. In a periodic direction the cells wrap
 around and distances use the minimum image.
@@ -10,35 +11,6 @@ import math
 
 import numpy as np
 from numba import njit
-
-
-class Grid:
-    """Cell grid metadata: origin, cell size, counts, and the periodic length (0 = none)."""
-
-    __slots__ = ("x0", "y0", "size_x", "size_y", "ncx", "ncy", "period")
-
-    def __init__(self, x0: float, y0: float, size_x: float, size_y: float, ncx: int, ncy: int,
-                 period: float):
-        self.x0, self.y0, self.size_x, self.size_y = x0, y0, size_x, size_y
-        self.ncx, self.ncy, self.period = ncx, ncy, period
-
-    def as_array(self) -> np.ndarray:
-        return np.array([self.x0, self.y0, self.size_x, self.size_y, self.ncx, self.ncy,
-                         self.period])
-
-
-def make_grid(x: np.ndarray, y: np.ndarray, cell: float, period: float = 0.0) -> Grid:
-    """A grid covering all particles, cells of side >= ``cell``; periodic in x if period > 0."""
-    y0 = float(y.min()) - 1e-9
-    ncy = max(1, int(math.floor((float(y.max()) - y0) / cell)) + 1)
-    if period > 0.0:
-        ncx = max(3, int(math.floor(period / cell)))
-        if period / ncx < cell - 1e-12:
-            raise ValueError("periodic length shorter than three kernel supports")
-        return Grid(0.0, y0, period / ncx, cell, ncx, ncy, period)
-    x0 = float(x.min()) - 1e-9
-    ncx = max(1, int(math.floor((float(x.max()) - x0) / cell)) + 1)
-    return Grid(x0, y0, cell, cell, ncx, ncy, 0.0)
 
 
 @njit(cache=True)

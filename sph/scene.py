@@ -1,7 +1,7 @@
 """What the solver is given: particles, walls, material, numerics, and when to stop.
 
 A ``Scene`` knows nothing about flumes or OpenFOAM; the ``compare`` package builds one from a
-case file. ``block_of_particles`` and ``hydrostatic_state`` help build initial conditions.
+case file. ``block_of_particles`` and ``hydrostatic_density`` help build initial conditions.
 """
 from __future__ import annotations
 

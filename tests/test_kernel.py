@@ -67,3 +67,12 @@ def test_values_at_the_joins():
     assert w(0.0, H) == pytest.approx(s)
     assert w(H, H) == pytest.approx(0.25 * s)
     assert dw_dr(H, H) == pytest.approx(-0.75 * s / H)
+
+
+def test_grad_factor_is_dw_dr_over_r():
+    from sph.kernel import grad_factor, sigma2d
+    h = 0.0072
+    for q in (0.1, 0.5, 0.99, 1.0, 1.5, 1.99):
+        r = q * h
+        assert grad_factor(r, 1.0 / h, sigma2d(h) / h) == pytest.approx(dw_dr(r, h) / r,
+                                                                         rel=1e-12)
