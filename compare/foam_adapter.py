@@ -26,7 +26,7 @@ import numpy as np
 from foamlib import FoamFile
 
 from foam_cases import FlumeParams, ParamError, read_meta, write_case
-from foam_cases.reader import final_alpha, read_rows, read_volume
+from foam_cases.reader import final_alpha, read_probes, read_rows, read_volume
 from foam_cases.runner import FoamError, FoamNotFound, openfoam_version, run
 
 from .case import PHYSICAL_SECTIONS, Case, CaseError
@@ -35,6 +35,7 @@ from .series import Series, write_csv, write_json
 NOT_FOUND = ("OpenFOAM (interFoam) not found: install Debian's openfoam package "
              "(apt-get install -y openfoam) and source /usr/share/openfoam/etc/bashrc")
 VOLUME_TOL = 1e-3  # relative drift of the mud volume allowed before the outflow
+OUTFLOW_ALPHA = 1e-3  # mud in the last bed cell: the outflow has started
 
 
 class FoamRunError(CaseError):
@@ -100,16 +101,51 @@ def _same_run(a: dict[str, Any], b: dict[str, Any]) -> bool:
 
 
 def _volume_check(case_dir: Path, rows: list) -> dict[str, Any]:
-    """Mud volume drift until the front reaches the outflow (or the end of the run)."""
+    """Mud volume drift until mud starts to leave through the outflow.
+
+    The outflow starts when the last cell of the bed row holds mud (alpha > 1e-3): the smeared
+    nose of the surge leaves before its alpha = 0.5 front reaches the end (measured: 3.71 s
+    against 3.84 s at 5 mm), so the front alone would count lost mud as a conservation error.
+    """
     t, v = read_volume(case_dir)
-    p = read_meta(case_dir)["params"]
+    meta = read_meta(case_dir)
+    p, lay = meta["params"], meta["layout"]
+    tf, a = read_probes(case_dir, "front", f"alpha.{p['phase']}", len(lay["front"]["points"]))
+    wet = np.nonzero(a[:, -1] > OUTFLOW_ALPHA)[0]
+    t_out = float(tf[wet[0]]) if (p["outflow"] and len(wet)) else None
     front = [(ti, vi) for ti, q, pr, vi in rows if q == "front"]
-    t_out = next((ti for ti, xf in front if xf >= p["length"] - 1.5 * p["dx"]), None)
-    keep = t <= t_out if (t_out is not None and p["outflow"]) else np.ones(len(t), bool)
+    t_front = next((ti for ti, xf in front if xf >= p["length"] - 1.5 * p["dx"]), None)
+    keep = t <= t_out if t_out is not None else np.ones(len(t), bool)
     drift = float(np.max(np.abs(v[keep] / v[0] - 1.0))) if keep.any() else float("nan")
     return {"initial_m2": float(v[0]), "final_m2": float(v[-1]),
-            "max_relative_drift_before_outflow": drift, "front_at_outflow_s": t_out,
-            "within_tolerance": bool(drift <= VOLUME_TOL)}
+            "max_relative_drift_before_outflow": drift, "outflow_starts_s": t_out,
+            "front_at_outflow_s": t_front, "within_tolerance": bool(drift <= VOLUME_TOL)}
+
+
+def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = False
+              ) -> dict[str, Any]:
+    """Read the finished run in ``out_dir/case``; write series.csv, final_alpha.npz and
+    run.json (also refreshes them from the run folder after a change of the reader)."""
+    p = to_params(case)
+    out_dir = Path(out_dir)
+    case_dir = out_dir / "case"
+    rows = read_rows(case_dir)
+    write_csv(out_dir / "series.csv", Series.from_rows(rows))
+    np.savez_compressed(out_dir / "final_alpha.npz", **final_alpha(case_dir))
+    meta = read_meta(case_dir)
+    doc = {
+        "code": "foam", "case": case.name, "case_hash": case.hash(),
+        "case_foam_hash": case.hash(PHYSICAL_SECTIONS + ("foam",)),
+        "dx": p.dx, "cells": meta["cells"], "ranks": p.ranks, "steps": _count_steps(case_dir),
+        "t_end": p.t_end, "wall_time_s": wall_time_s, "resumed": resumed,
+        "openfoam_version": openfoam_version(), "foamlib_version": foamlib.__version__,
+        "solver": "interFoam", "decomposition": "simple" if p.ranks > 1 else None,
+        "parameters": p.as_dict(), "mapping": _mapping(case, p),
+        "grid": meta["grid"], "mud_volume": _volume_check(case_dir, rows),
+        "case_toml": case.to_toml(),
+    }
+    write_json(out_dir / "run.json", doc)
+    return doc
 
 
 def run_case(case: Case, out_dir: Path, progress: bool = True, resume: bool = False
@@ -133,7 +169,7 @@ def run_case(case: Case, out_dir: Path, progress: bool = True, resume: bool = Fa
         The content of run.json (includes ``wall_time_s``).
     """
     p = to_params(case)  # every bad input fails here, before anything is written
-    version = check_available()
+    check_available()
     out_dir = Path(out_dir)
     case_dir = out_dir / "case"
     t0 = time.monotonic()
@@ -155,25 +191,7 @@ def run_case(case: Case, out_dir: Path, progress: bool = True, resume: bool = Fa
         raise CaseError(f"{NOT_FOUND} ({e})") from None
     except FoamError as e:
         raise FoamRunError(f"foam run of {case.name} failed: {e}") from None
-    rows = read_rows(case_dir)
-    write_csv(out_dir / "series.csv", Series.from_rows(rows))
-    fa = final_alpha(case_dir)
-    np.savez_compressed(out_dir / "final_alpha.npz", **fa)
-    meta = read_meta(case_dir)
-    wall = time.monotonic() - t0
-    doc = {
-        "code": "foam", "case": case.name, "case_hash": case.hash(),
-        "case_foam_hash": case.hash(PHYSICAL_SECTIONS + ("foam",)),
-        "dx": p.dx, "cells": meta["cells"], "ranks": p.ranks, "steps": _count_steps(case_dir),
-        "t_end": p.t_end, "wall_time_s": wall, "resumed": info["resumed"],
-        "openfoam_version": version, "foamlib_version": foamlib.__version__,
-        "solver": "interFoam", "decomposition": "simple" if p.ranks > 1 else None,
-        "parameters": p.as_dict(), "mapping": _mapping(case, p),
-        "grid": meta["grid"], "mud_volume": _volume_check(case_dir, rows),
-        "case_toml": case.to_toml(),
-    }
-    write_json(out_dir / "run.json", doc)
-    return doc
+    return summarize(case, out_dir, time.monotonic() - t0, info["resumed"])
 
 
 def _extend(case_dir: Path, p: FlumeParams) -> None:
