@@ -52,8 +52,12 @@ def metrics(s: Series, t_max: float) -> dict[str, float]:
     """The convergence quantities of one run, up to ``t_max``."""
     out: dict[str, float] = {}
     t, f = s.get("front", "bed")
+    length = float(f.max())  # the front is held at the flume's end once it has left
     for tq in (1.0, 2.0, 5.0):
-        out[f"front {tq:g} s (m)"] = float(np.interp(tq, t, f)) if t[-1] >= tq - 1e-9 else np.nan
+        v = float(np.interp(tq, t, f)) if t[-1] >= tq - 1e-9 else np.nan
+        out[f"front {tq:g} s (m)"] = v if v < length - 1e-9 else np.nan  # nan: left the flume
+    at_end = np.nonzero(f >= length - 1e-9)[0]
+    out["front leaves the flume (s)"] = float(t[at_end[0]]) if len(at_end) else np.nan
     for x in ("X1", "X2", "X3"):
         t, d = s.get("depth", x)
         out[f"depth peak {x} (m)"] = float(d[t <= t_max].max())
@@ -62,7 +66,9 @@ def metrics(s: Series, t_max: float) -> dict[str, float]:
     t, p = t[keep], p[keep]
     out["pressure peak raw (Pa)"] = float(p.max())
     out[f"pressure peak {FILTER_S * 1e3:g} ms avg (Pa)"] = float(moving_average(t, p)[1].max())
+    out["pressure peak 50 ms avg (Pa)"] = float(moving_average(t, p, 0.05)[1].max())
     out["pressure rise 10-90 % (ms)"] = 1e3 * rise_time(t, p)
+    out[f"pressure max, mean {t_max - 1:g}-{t_max:g} s (Pa)"] = float(p[t >= t_max - 1].mean())
     t, fo = s.get("force", "obstacle")
     keep = t <= t_max
     t, fo = t[keep], fo[keep]
