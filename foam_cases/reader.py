@@ -38,8 +38,8 @@ def _parse_probe_file(path: Path) -> tuple[np.ndarray, np.ndarray]:
             rows.append(line.replace("(", " ").replace(")", " ").split())
     if not rows:
         return np.zeros(0), np.zeros((0, 0))
-    width = min(len(r) for r in rows)  # a line cut short by a kill is dropped below
-    data = np.array([r[:width] for r in rows if len(r) == width], dtype=float)
+    width = max(len(r) for r in rows)  # a line cut short by a kill is dropped
+    data = np.array([r for r in rows if len(r) == width], dtype=float)
     return data[:, 0], data[:, 1:]
 
 
