@@ -59,11 +59,11 @@ def scene_of(case: Case) -> Scene:
     """The reservoir as a lattice at rest with hydrostatic density, gate gone at t = 0."""
     num = numerics_of(case)
     res, fl = case.reservoir, case.fluid
-    x, y = block_of_particles(0.0, res.length, 0.0, res.depth, num.dx)
+    x, y, area = block_of_particles(0.0, res.length, 0.0, res.depth, num.dx)
     gx, gy = case.gravity_vector
     rho = hydrostatic_density(y, res.depth, gy, fl.density, num.sound_speed)
     zeros = np.zeros_like(x)
-    mass = np.full_like(x, fl.density * num.dx * num.dx)
+    mass = np.full_like(x, fl.density * area)
     return Scene(x=x, y=y, u=zeros, v=zeros.copy(), rho=rho, mass=mass, domain=domain_of(case),
                  rheology=rheology_of(case), density=fl.density, numerics=num,
                  body_force=(gx, gy), t_end=case.run.t_end, name=case.name)
@@ -181,6 +181,7 @@ def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False)
         "mass_initial": res.mass_initial,
         "mass_out": res.mass_out,
         "mass_final": float(scene.mass[0] * len(res.x)),
+        "particle_area": float(scene.mass[0] / case.fluid.density),
         "clamped": res.clamped,
         "threads": numba.get_num_threads(),
         "versions": {"python": platform.python_version(), "numpy": np.__version__,

@@ -66,14 +66,22 @@ class Scene:
 
 
 def block_of_particles(x0: float, x1: float, y0: float, y1: float,
-                       dx: float) -> tuple[np.ndarray, np.ndarray]:
-    """Particles on a square lattice of spacing dx filling [x0, x1] x [y0, y1] (cell centres)."""
+                       dx: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Particles on a lattice filling [x0, x1] x [y0, y1] exactly (cell centres).
+
+    The counts are the nearest whole numbers of spacings dx; the spacing is then stretched to
+    fit (sx = (x1 - x0) / nx, sy likewise), so the block has the requested volume whatever dx:
+    a block shorter than its container leaves a gap at a wall that spoils the pressure there
+    (measured: 200 % errors at the wall of a tank 33.3 spacings wide). Returns x, y and the
+    area sx sy of one particle.
+    """
     nx = max(1, int(round((x1 - x0) / dx)))
     ny = max(1, int(round((y1 - y0) / dx)))
-    xs = x0 + (np.arange(nx) + 0.5) * dx
-    ys = y0 + (np.arange(ny) + 0.5) * dx
+    sx, sy = (x1 - x0) / nx, (y1 - y0) / ny
+    xs = x0 + (np.arange(nx) + 0.5) * sx
+    ys = y0 + (np.arange(ny) + 0.5) * sy
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    return gx.ravel(), gy.ravel()
+    return gx.ravel(), gy.ravel(), sx * sy
 
 
 def hydrostatic_density(y: np.ndarray, top: float, gy: float, rho0: float,

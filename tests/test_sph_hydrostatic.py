@@ -39,3 +39,14 @@ def test_density_diffusion_keeps_the_tank_at_rest():
     ref = RHO * G * (H - res.y[deep])
     assert (np.abs(res.p[deep] - ref) / ref).max() < 0.02
     assert np.hypot(res.u, res.v).max() < 1e-3
+
+
+def test_reservoir_is_filled_whatever_dx():
+    """A dx that does not divide the reservoir still fills it: same mass, no gap at a wall."""
+    from compare import cases
+    from compare.sph_adapter import scene_of
+    case = cases.get("slope20_h5", {"sph.dx": 0.007})  # 0.45 / 0.007 = 64.3 spacings
+    sc = scene_of(case)
+    assert sc.mass.sum() == pytest.approx(2000.0 * 0.45 * 0.3, rel=1e-12)
+    sx = 0.45 / round(0.45 / 0.007)
+    assert sc.x.max() + sx / 2 == pytest.approx(0.45, rel=1e-12)
