@@ -4,13 +4,16 @@ A step is a symplectic Euler step with one evaluation of the rates, in which den
 position, is advanced with the newest velocity (updating rho and u both from old values is
 forward Euler for the acoustic waves, which grows without bound):
 
-1. ``neighbourhood``: mirror ghosts of the particles near walls, bin all particles in cells;
+1. ``neighbourhood``: mirror ghosts of the particles near walls, bin all particles in cells,
+   and ``pair_list``: each fluid particle's neighbours, read by every pass below;
 2. ``continuity_and_gradient``: d rho/dt from the current positions and velocities (u^{n+1} of
    the last step), the velocity gradient, apparent viscosity and stress; then
    ``update_density``: rho += dt_last d rho/dt and, every n steps, the reset of each density
    to its mean over those n steps (Laigle et al. 2007);
 3. ``momentum`` with the new pressures; the time step from the limits that can bind;
-4. u += dt a; x += dt u; particles pushed back out of walls and obstacles (a guard, counted).
+4. u += dt a (with ``implicit``, the viscous force is left out of a and u is then corrected
+   by a backward-Euler solve, ``implicit.solve``); x += dt u; particles pushed back out of
+   walls and obstacles (a guard, counted).
 
 ``run_steps`` returns early when a particle crosses the outflow (the caller removes it), when
 the state stops being finite, or once past ``t_stop``, when probes are due: they are sampled at
