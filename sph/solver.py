@@ -18,7 +18,6 @@ import numpy as np
 from . import stepper as st
 from .probes import Probe, Row, State
 from .scene import Scene
-from .timestep import LIMITS
 
 CHUNK = 2000  # steps per compiled call between progress checks
 
@@ -177,7 +176,7 @@ class Solver:
                 if progress is not None and now - last_report > 2.0:
                     counts = self.cnt[st.LIM0:st.LIM0 + 3]
                     progress(self.t, sc.t_end, self.steps, float(self.acc[st.DT_LOG]),
-                             LIMITS[int(np.argmax(counts))])
+                             st.LIMITS[int(np.argmax(counts))])
                     last_report = now
                 if checkpoint is not None and now - last_checkpoint > checkpoint_every:
                     self.wall_before += now - t0
@@ -191,7 +190,7 @@ class Solver:
             raise
         p = sc.numerics.background_pressure + sc.numerics.sound_speed ** 2 * (
             self.rho - sc.density)
-        limit_steps = {k: int(self.cnt[st.LIM0 + i]) for i, k in enumerate(LIMITS)}
+        limit_steps = {k: int(self.cnt[st.LIM0 + i]) for i, k in enumerate(st.LIMITS)}
         wall = self.wall_before + time.perf_counter() - t0
         return RunResult(self.rows, self.x, self.y, self.u, self.v, self.rho, p, self.mu,
                          self.t, self.steps, wall, float(self.acc[st.PSTEPS]),

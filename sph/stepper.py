@@ -47,6 +47,7 @@ SOLVE_TOL, SOLVE_MAX = 1e-6, 500  # residual / diagonal, relative to the largest
 # fluid particle-steps, dt_min, dt_max, the last dt (for the log)
 T, DT_LAST, PSTEPS, FSTEPS, DTMIN, DTMAX, DT_LOG = range(7)
 DONE, OUTFLOW_CROSSED, NOT_FINITE = 0, 1, 2
+LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in ``cnt`` order
 
 
 @njit(cache=True)
@@ -209,7 +210,11 @@ def clamp(x, y, u, v, prm, flg, rects):
 
 @njit(cache=True)
 def time_step(speed_max, accel_max, mu_big, rho_min, prm, viscous):
-    """min(cfl h / (c + |u|max), f sqrt(h / |a|max), f_nu rho h^2 / mu); binding index."""
+    """min(cfl h / (c + |u|max), f sqrt(h / |a|max), f_nu rho h^2 / mu); binding index.
+
+    The explicit limits of weakly compressible SPH (Monaghan 1992; Morris et al. 1997); the
+    viscous one is skipped when it cannot bind (inviscid, or the implicit viscous scheme).
+    """
     h = prm[H]
     dt = prm[CFL] * h / (prm[C] + speed_max)
     k = 0
