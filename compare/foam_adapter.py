@@ -8,7 +8,9 @@ The mapping from the case to OpenFOAM's parameters (all in :func:`to_params`):
 - the pressure window ``[X_obs - window_width, X_obs] x [0, case.window_height]`` (also in
   h0 runs: the reference window at X_obs);
 - numerics from ``[foam]``: dx, max_co, max_alpha_co, max_delta_t, ranks, write_interval;
-  probes every ``run.output_interval``, the window every time step.
+  probes every ``run.output_interval``, the window every time step;
+- sections at X1, X2, ... and ``Xobs`` at X_obs whenever the window is recorded (in h0 runs
+  its velocity at peak discharge gives P_th = rho U^2).
 
 Output in ``out_dir`` (``<runs>/<case>/foam/``): ``case/`` (the OpenFOAM case with its logs),
 ``series.csv``, ``run.json``, ``final_alpha.npz`` (cell centres and alpha at the end).

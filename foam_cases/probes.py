@@ -15,6 +15,11 @@ import numpy as np
 from .mesh import Grid
 from .params import FlumeParams
 
+# The section at the obstacle's upstream face X_obs (named apart from the sensors X1...): in
+# a reference flow (no obstacle) its velocity at peak discharge gives P_th = rho U^2. With an
+# obstacle its right-hand column is cut by the obstacle, so the column upstream is used alone.
+OBSTACLE_SECTION = "Xobs"
+
 
 def _column_points(g: Grid, xc: float) -> tuple[list[list[float]], list[float]]:
     """Cell centres of the column at x = xc (skipping holes) and their heights dy."""
@@ -52,7 +57,8 @@ def layout(g: Grid, p: FlumeParams) -> dict[str, Any]:
     dict
         ``front``: points along the first row of cells and the x of the obstacle gap;
         ``columns``: per named column (``X1``..., ``upstream``) its point indices and dy into
-        the ``sensors`` points, plus per sensor the two columns and the weight;
+        the ``sensors`` points, plus per sensor (and ``Xobs`` at the obstacle face when
+        there is a window) the two columns and the weight;
         ``window``: points, the indices of the window cells and of the face column with the
         height of each face-column cell inside the window (for the force integral).
     """
@@ -74,12 +80,17 @@ def layout(g: Grid, p: FlumeParams) -> dict[str, Any]:
                         "dy": dys}
 
     sensors: dict[str, dict[str, Any]] = {}
-    for s, x in enumerate(p.sensors):
+    sections = [(f"X{s + 1}", x) for s, x in enumerate(p.sensors)]
+    if p.window is not None:  # the section at the obstacle (reference flow: U for P_th)
+        sections.append((OBSTACLE_SECTION, p.obstacle_x))
+    for name, x in sections:
         left, right, w = _bracket(xcs, x)
+        if not g.is_cell(xcs[right], y0):  # a column cut by the obstacle: the upstream one
+            right, w = left, 0.0
         add_column(f"c{left}", left)
         add_column(f"c{right}", right)
-        sensors[f"X{s + 1}"] = {"x": float(x), "left": f"c{left}", "right": f"c{right}",
-                                "weight_right": w}
+        sensors[name] = {"x": float(x), "left": f"c{left}", "right": f"c{right}",
+                         "weight_right": w}
     add_column("c0", 0)  # the upstream column: half a cell from the upstream wall
     out: dict[str, Any] = {"front": {"points": front_pts, "gap": gap},
                            "sensors": {"points": sensor_pts, "columns": columns,
