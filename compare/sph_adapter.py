@@ -28,6 +28,7 @@ from .case import PHYSICAL_SECTIONS, Case, CaseError
 from .series import Series, write_csv, write_json
 
 FRONT_BAND = 0.02  # m: the front is taken within 2 cm of the bed (DESIGN.md)
+OBSTACLE_SECTION = "Xobs"  # the section at the obstacle face, named apart from X1, X2, ...
 
 
 def rheology_of(case: Case) -> Rheology:
@@ -82,6 +83,11 @@ def probes_of(case: Case) -> list[Probe]:
     if ob.enabled:
         probes.append(WindowProbe("obstacle", run_.pressure_interval, x_face=ob.x,
                                   width=ob.window_width, height=case.window_height))
+        # The section at X_obs, as on the VOF side: in a reference flow (h0) its velocity at
+        # peak discharge gives P_th = rho U^2. With an obstacle it sits on the face, where
+        # the mirrored ghosts make the discharge vanish; only the h0 run's is used.
+        probes.append(SectionProbe(OBSTACLE_SECTION, run_.output_interval, x=ob.x,
+                                   band_width=case.sensors.band_width))
     return probes
 
 

@@ -53,7 +53,7 @@ def test_mass_and_walls(flume_run):
 def test_series_has_every_probe(flume_run):
     s = read_csv(flume_run / "series.csv")
     keys = set(s.keys())
-    for probe in ("X1", "X2", "X3"):
+    for probe in ("X1", "X2", "X3", "Xobs"):
         for q in ("depth", "discharge", "velocity", "momentum", "integrated_momentum",
                   "kinetic_energy"):
             assert (q, probe) in keys
