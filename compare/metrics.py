@@ -30,10 +30,11 @@ import numpy as np
 from . import filters as F
 from .align import Alignment, alignments, arrival_time, common_range, pair
 from .case import Case
+# re-exported: the sweep, the plots and the report take them from here
+from .reference import FILTER_WINDOW, OBSTACLE_SECTION, filtered_peak, reference_flow  # noqa: F401
 from .series import Series
 
 TOLERANCES = Path(__file__).parent / "baselines" / "tolerances.toml"
-FILTER_WINDOW = 0.005  # s: moving average of the window pressure and force (stated in reports)
 DRY_DEPTH = 1e-3       # m: a sensor whose peak depth stays below this saw no flow
 OUTFLOW_MARGIN = 0.02  # m: the front "reaches the outflow" this close to the flume end
 NEVER_GATED = ("pressure.rise_time", "pressure.rise_time_filtered")
@@ -163,7 +164,7 @@ def compare(run: Series, ref: Series, case: Case, tolerances: dict[str, dict[str
     if _has(run, "pressure_max", "obstacle") and _has(ref, "pressure_max", "obstacle"):
         ms += _pressure(run, ref, window)
         if case.has_obstacle:
-            ms += _ratios(run, ref, run_h0, ref_h0, case, window, ctx)
+            ms += _ratios(run, ref, run_h0, ref_h0, case, window, ctx, labels)
     return Comparison([_judge(m, tolerances) for m in ms], ctx)
 
 
@@ -271,15 +272,6 @@ def _momentum(run: Series, ref: Series, probe: str, hi: float, rho: float) -> li
     return ms
 
 
-def filtered_peak(s: Series, quantity: str, lo: float, hi: float, window: float
-                  ) -> tuple[float, float] | None:
-    """(value, time) of the peak of the moving average of an obstacle quantity in [lo, hi]."""
-    t, v = F.clip(*s.get(quantity, "obstacle"), lo, hi)
-    if len(t) < 2:
-        return None
-    return F.peak(*F.moving_average(t, v, window))
-
-
 def first_contact(s: Series) -> float | None:
     t, v = s.get("first_contact", "obstacle")
     return float(v[0]) if len(v) else None
@@ -332,32 +324,16 @@ def _pressure(run: Series, ref: Series, window: float) -> list[Metric]:
     ]
 
 
-def reference_flow(h0: Series, case: Case, t_max: float, window: float = FILTER_WINDOW
-                   ) -> dict[str, float | None]:
-    """P_ref, P_th and the depth of a reference (no obstacle) flow up to ``t_max``.
-
-    P_ref is the filtered peak of the reference window's maximum pressure. P_th = rho U^2 with
-    U the velocity at the first sensor X1 at the time of its peak discharge (the probes have
-    no section at X_obs itself; X1 is the nearest, downstream), h the peak depth there.
-    """
-    out: dict[str, float | None] = {"P_ref": None, "P_th": None, "U": None, "h": None}
-    pk = filtered_peak(h0, "pressure_max", 0.0, t_max, window)
-    out["P_ref"] = pk[0] if pk else None
-    t, q = F.clip(*h0.get("discharge", "X1"), 0.0, t_max)
-    if len(q) and q.max() > 0:
-        i = int(np.argmax(q))
-        out["U"] = F.value_at(*h0.get("velocity", "X1"), float(t[i]))
-        out["P_th"] = case.fluid.density * out["U"] ** 2 if out["U"] else None
-        out["h"] = float(F.clip(*h0.get("depth", "X1"), 0.0, t_max)[1].max())
-    return out
-
-
 def _ratios(run: Series, ref: Series, run_h0: Series | None, ref_h0: Series | None,
-            case: Case, window: float, ctx: dict[str, Any]) -> list[Metric]:
+            case: Case, window: float, ctx: dict[str, Any],
+            labels: tuple[str, str] = ("SPH", "VOF")) -> list[Metric]:
     hi = ctx["T_max"]
     vals: dict[str, list[float | None]] = {"P_ref": [None, None], "P_th": [None, None]}
+    whys: dict[str, list[str]] = {"P_ref": ["", ""], "P_th": ["", ""]}
     for k, (s, h0) in enumerate(((run, run_h0), (ref, ref_h0))):
         if h0 is None:
+            for key in whys:
+                whys[key][k] = "no reference (h0) run"
             continue
         rf = reference_flow(h0, case, hi, window)
         ctx.setdefault("reference_flow", {})[("run", "reference")[k]] = rf
@@ -365,10 +341,13 @@ def _ratios(run: Series, ref: Series, run_h0: Series | None, ref_h0: Series | No
         for key in vals:
             if pk and rf[key]:
                 vals[key][k] = pk[0] / rf[key]
+            else:
+                whys[key][k] = rf["why"].get(key, "no obstacle pressure")
     ms = []
     for key, fam in (("P_ref", "pressure.peak_over_pref"), ("P_th", "pressure.peak_over_pth")):
         m = Metric(fam, fam, "-", "rel", *vals[key], note=f"filtered peak / {key}")
         if None in vals[key]:
-            m.note = f"needs both reference (h0) runs reaching X1: {key} missing"
+            m.note = f"{key} not available: " + "; ".join(
+                f"{who}: {why}" for who, why in zip(labels, whys[key]) if why)
         ms.append(m)
     return ms

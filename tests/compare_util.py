@@ -19,19 +19,22 @@ def gauss(amp: float, t0: float, w: float) -> Fn:
 def flume_series(t_end: float = 1.0, dt: float = 0.01, dtp: float = 2e-4,
                  front: Fn | None = None, depth_scale: float = 1.0, t_shift: float = 0.0,
                  pressure: Fn | None = None, contact: float | None = 0.4,
-                 t0: float = 0.0) -> Series:
+                 t0: float = 0.0, obstacle_section: bool = True) -> Series:
     """A plausible flume run: a front moving at 2 m/s from 0.45 m, gaussian depth and
-    momentum pulses at X1-X3 as the front passes, a window pressure pulse after contact."""
+    momentum pulses at X1-X3 (and at the obstacle section Xobs, x = 1 m, unless
+    ``obstacle_section`` is False: runs made before it existed) as the front passes, at
+    2 m/s; a window pressure pulse after contact."""
     t = np.arange(t0, t_end + 1e-9, dt)
     front = front or (lambda tt: np.minimum(0.45 + 2.0 * np.maximum(tt - t_shift, 0), 3.0))
     rows: list[tuple[float, str, str, float]] = []
     rows += [(ti, "front", "bed", v) for ti, v in zip(t, front(t))]
-    for i, xs in enumerate((1.2, 1.5, 1.8)):
+    sections = [(f"X{i + 1}", xs) for i, xs in enumerate((1.2, 1.5, 1.8))]
+    sections += [("Xobs", 1.0)] if obstacle_section else []
+    for p, xs in sections:
         t_arr = (xs - 0.45) / 2.0 + t_shift
         d = depth_scale * gauss(0.04, t_arr + 0.105, 0.08)(t)
         mom = 2000 * d * 2.0
         im = np.concatenate([[0], np.cumsum(0.5 * (mom[1:] + mom[:-1]) * np.diff(t))])
-        p = f"X{i + 1}"
         for q, v in (("depth", d), ("discharge", d * 2), ("velocity", np.where(d > 1e-3, 2, 0)),
                      ("momentum", mom), ("integrated_momentum", im), ("kinetic_energy", mom)):
             rows += [(ti, q, p, vi) for ti, vi in zip(t, v)]
