@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from . import baseline as B
-from . import cases
+from . import cases, outdir
 from . import filters as F
 from .case import CaseError
 from .metrics import (FILTER_WINDOW, filtered_peak, first_contact, momentum_floors,
@@ -60,7 +60,9 @@ def run_one(name: str, code: str, out: str, overrides: dict[str, Any], fresh: bo
             pass
     case = cases.get(name, overrides)
     runner = pipeline.sph_runner() if code == "sph" else pipeline.foam_runner()
-    runner(case, dest, progress=False, resume=dest.exists())
+    # an interrupted run of this case (its work folder holds a checkpoint) continues
+    resume = outdir.find_partial(dest, outdir.RESUME_MARKERS[code]) is not None
+    runner(case, dest, progress=False, resume=resume)
     return {"case": name, "code": code, "status": "ran", "wall_s": time.monotonic() - t0}
 
 
@@ -154,8 +156,10 @@ def tabulate(out: Path, slopes: list[int], heights: list[int], codes: list[str]
                 hit = all(c is not None and c <= t_max for c in map(first_contact, (sr, s0)))
                 for tab, key in (("table2_ref", "P_ref"), ("table2_th", "P_th")):
                     v = pk[0] / rf[key] if hit and pk and rf[key] else None
+                    note = "" if v is not None else (
+                        rf["why"].get(key) or f"no contact with the obstacle by {t_max:g} s")
                     rows.append({"table": tab, "slope": s, "height_cm": h, "source": code,
-                                 "values": [v], "T_max": t_max})
+                                 "values": [v], "T_max": t_max, "note": note})
             for tab in ("table1", "table2_ref", "table2_th"):
                 if (tab, s, h) in paper:
                     rows.append({"table": tab, "slope": s, "height_cm": h, "source": "paper",
@@ -170,28 +174,33 @@ def write_tables(out: Path, rows: list[dict[str, Any]]) -> Path:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["table", "slope_percent", "obstacle_height_cm", "source", "T_max", "X1", "X2",
-                "X3", "value"])
+                "X3", "value", "note"])
     for r in rows:
         v = r["values"]
         w.writerow([r["table"], r["slope"], r["height_cm"], r["source"], f"{r['T_max']:g}",
                     *((_f(x) for x in v) if len(v) == 3 else ("", "", "")),
-                    _f(v[0]) if len(v) == 1 else ""])
+                    _f(v[0]) if len(v) == 1 else "", r.get("note", "")])
     atomic_write_text(dest / "tables.csv", buf.getvalue())
     md = ["# Sweep: the paper's Tables 1 and 2 beside both codes\n",
           "Table 1: integrated momentum at T_max, obstacle / reference flow (h0). Table 2: "
           f"filtered ({FILTER_WINDOW * 1e3:g} ms) peak window pressure over P_ref and over "
-          "P_th of the reference flow (P_th = rho U^2, U at X1 at its peak discharge). The "
-          "paper's values are at T_max = 10 s; ours at the T_max of each row.\n"]
+          "P_th of the reference flow (P_th = rho U^2, U the velocity through the section at "
+          "X_obs, probe Xobs, at its peak discharge there). The paper's values are at T_max = "
+          "10 s; ours at the T_max of each row. A ratio that cannot be formed is a dash, with "
+          "the reason in the last column.\n"]
     for tab, title, cols in (("table1", "Table 1", ["X1", "X2", "X3"]),
                              ("table2_ref", "Table 2, peak / P_ref", ["value"]),
                              ("table2_th", "Table 2, peak / P_th", ["value"])):
         md.append(f"## {title}\n")
-        md.append("| slope % | H (cm) | source | T_max (s) | " + " | ".join(cols) + " |")
-        md.append("|---|---|---|---|" + "---|" * len(cols))
+        note = tab != "table1"
+        md.append("| slope % | H (cm) | source | T_max (s) | " + " | ".join(cols) + " |"
+                  + (" note |" if note else ""))
+        md.append("|---|---|---|---|" + "---|" * (len(cols) + note))
         for r in rows:
             if r["table"] == tab:
                 md.append(f"| {r['slope']} | {r['height_cm']} | {r['source']} | "
-                          f"{r['T_max']:g} | " + " | ".join(_f(x) for x in r["values"]) + " |")
+                          f"{r['T_max']:g} | " + " | ".join(_f(x) for x in r["values"]) + " |"
+                          + (f" {r.get('note', '')} |" if note else ""))
         md.append("")
     atomic_write_text(dest / "tables.md", "\n".join(md) + "\n")
     _plots(rows, dest)
@@ -219,7 +228,11 @@ def _plots(rows: list[dict[str, Any]], dest: Path) -> None:
                         label=f"{src} {slope} %")
         ax.set(xlabel="obstacle height (cm)", ylabel=ylabel, title=tab.replace("_", " "))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.lines:
+            ax.legend(fontsize=8)
+        else:  # e.g. no P_th: reference runs made before the Xobs section
+            ax.text(0.5, 0.5, "no values: see the notes in tables.md", ha="center",
+                    transform=ax.transAxes)
         plots.save(fig, dest / f"{tab}.png")
 
 

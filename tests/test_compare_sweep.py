@@ -97,3 +97,23 @@ def test_no_ratio_before_the_reference_flow_has_passed(tmp_path):
                   flume_series(t_end=0.3, contact=None), case_name=f"slope20_h{h}")
     rows = [r for r in sweep.tabulate(out, [20], [2], ["foam"]) if r["source"] == "foam"]
     assert len(rows) == 3 and all(v is None for r in rows for v in r["values"])
+
+
+def test_reference_flow_without_the_obstacle_section_has_p_ref_but_no_p_th(tmp_path):
+    """A VOF h0 baseline made before the Xobs section existed: Table 2 keeps peak / P_ref,
+    and peak / P_th is a dash with its reason, never a number from another section."""
+    out = tmp_path / "runs"
+    write_run(out / "slope20_h0" / "foam", "foam",
+              flume_series(pressure=lambda t: np.where(t >= 0.4, 1000.0, 0.0),
+                           obstacle_section=False), case_name="slope20_h0")
+    write_run(out / "slope20_h2" / "foam", "foam", _scaled(0.8, 3000.0),
+              case_name="slope20_h2")
+    rows = {r["table"]: r for r in sweep.tabulate(out, [20], [2], ["foam"])
+            if r["source"] == "foam"}
+    assert rows["table2_ref"]["values"] == [pytest.approx(3.0, rel=1e-6)]
+    assert rows["table2_th"]["values"] == [None]
+    assert "no section at X_obs" in rows["table2_th"]["note"]
+    dest = sweep.write_tables(out, list(rows.values()))
+    md = (dest / "tables.md").read_text()
+    assert "| 20 | 2 | foam | 1 | – | the reference run has no section at X_obs" in md
+    assert "no section at X_obs" in (dest / "tables.csv").read_text()
