@@ -9,19 +9,18 @@ the PNGs and ``metrics.json``. The folder is replaced as a whole (see
 from __future__ import annotations
 
 import base64
-import csv
 import datetime as dt
 import html
 import math
 import os
 import shutil
 import xml.etree.ElementTree as ET
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from . import design
 from . import filters as F
 from . import plots
 from .baseline import replace_dir
@@ -247,9 +246,8 @@ def _sections(runs: dict[str, Run], case: Case, comp: Comparison | None,
                  m.unit, m.note] for m in comp.metrics]
         out.append(("Metrics (SPH against VOF)", ["metric", "SPH", "VOF", "diff", "tolerance",
                                                   "verdict", "unit", "note"], rows, para))
-        out.append(("Design summary", ["code", "peak (Pa)", "P_ref (Pa)", "P_th (Pa)",
-                                       "k = P/(rho g h)", "alpha = P/(rho U^2)"],
-                    _design(comp, case), _design_text(case, doc)))
+        out.append(("Design summary", design.HEADER, design.rows(comp, case, _fmt),
+                    design.text(case, doc.get("h0", ""))))
     if doc.get("experiment"):
         rows = [[NAMES[c], *(_fmt(e.get(k)) for k in ("front_rms_raw", "front_rms_shifted",
                                                       "front_offset_T", "height_rms"))]
@@ -297,45 +295,6 @@ def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
             rows.append([label, *(_fmt(v if not isinstance(v, dict) else ", ".join(
                 f"{a} {b}" for a, b in v.items())) for v in vals)])
     return rows
-
-
-def _design(comp: Comparison, case: Case) -> list[list[str]]:
-    by = comp.by_name()
-    pk = by.get("pressure.peak_filtered")
-    refs = comp.context.get("reference_flow", {})
-    g_n = abs(case.gravity_vector[1])
-    rows = []
-    for side, code in (("run", "SPH"), ("reference", "VOF")):
-        peak = getattr(pk, "value" if side == "run" else "reference", None) if pk else None
-        rf = refs.get(side, {})
-        k = peak / (case.fluid.density * g_n * rf["h"]) if peak and rf.get("h") else None
-        a = peak / rf["P_th"] if peak and rf.get("P_th") else None
-        rows.append([code, _fmt(peak), _fmt(rf.get("P_ref")), _fmt(rf.get("P_th")), _fmt(k),
-                     _fmt(a)])
-    return rows
-
-
-def paper_row(case: Case) -> dict[str, float]:
-    """The paper's Table 2 ratios for this slope and obstacle height (empty if none)."""
-    text = resources.files("compare.data").joinpath("laigle2007_tables.csv").read_text()
-    rows = csv.DictReader(ln for ln in text.splitlines() if not ln.startswith("#"))
-    h_cm = round(case.obstacle.height * 100)
-    return {r["table"]: float(r["value"]) for r in rows
-            if r["table"].startswith("table2") and float(r["slope_percent"]) ==
-            case.flume.slope_percent and int(r["obstacle_height_cm"]) == h_cm}
-
-
-def _design_text(case: Case, doc: dict[str, Any]) -> str:
-    paper = paper_row(case)
-    ptxt = (f" The paper (SPH) gives peak / P_ref = {paper['table2_ref']:g} and peak / P_th = "
-            f"{paper['table2_th']:g} for this slope and obstacle." if paper else "")
-    return ("Peak = filtered peak of the window maximum. k = P / (rho g cos(theta) h) with h "
-            "the peak depth of the reference flow (h0) at X1, and alpha = P / (rho U^2) with U "
-            "its velocity at X1 at peak discharge (the probes have no section at the obstacle; "
-            "X1 is the nearest). Engineers design with safety coefficients of 2-5 on such "
-            "estimates (Laigle et al. 2007): a k or alpha above the coefficient in use means "
-            f"the hydrostatic or dynamic formula underestimates the load.{ptxt} Reference "
-            f"flows: {doc.get('h0') or 'none found'}.")
 
 
 def _table_md(header: list[str], rows: list[list[str]]) -> str:

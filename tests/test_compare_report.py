@@ -120,9 +120,32 @@ def test_design_summary_uses_the_reference_flows_beside_the_run(tmp_path, monkey
     assert by["pressure.peak_over_pth"]["value"] == pytest.approx(3000 / 8000, rel=1e-6)
     assert "from " + str(runs / "slope20_h0" / "sph") in doc["h0"]
     md = (runs / "slope20_h5" / "report" / "report.md").read_text()
+    # h = 4 cm and U = 2 m/s through Xobs at the peak discharge of the h0 run
     k = 3000 / (2000 * 9.81 * math.cos(math.atan(0.2)) * 0.04)
-    assert f"| SPH | 3000 | 1000 | 8000 | {k:.4g} | 0.375 |" in md
+    assert f"| SPH | 3000 | 1000 | 0.04 | 2 | 8000 | {k:.4g} | 0.375 | k within 2-5, alpha " \
+           "below 2 (safety coefficients 2-5) |" in md
+    assert "| paper (SPH) | – | – | – | – | – | – | 3.55 |" in md
     assert "peak / P_ref = 3.89" in md      # the paper's value for 20 %, 5 cm
+
+
+def test_design_summary_without_the_reference_flows_says_why(tmp_path, monkeypatch):
+    """No SPH h0 at hand, and a VOF h0 (as the stored baselines) without the Xobs section:
+    no k, no alpha, each with its reason; P_ref still from the VOF window."""
+    from compare import pipeline
+    monkeypatch.setattr(pipeline, "installed_openfoam", lambda: None)
+    box = (lambda p: (lambda t: np.where(t >= 0.4, p, 0.0)))
+    runs = tmp_path / "runs"
+    write_run(runs / "slope20_h0" / "foam", "foam",
+              flume_series(pressure=box(1000.0), obstacle_section=False),
+              case_name="slope20_h0")
+    write_run(runs / "slope20_h5" / "sph", "sph", flume_series(pressure=box(3000.0)))
+    write_run(runs / "slope20_h5" / "foam", "foam", flume_series(pressure=box(2000.0)))
+    pipeline.render_report(runs / "slope20_h5")
+    md = (runs / "slope20_h5" / "report" / "report.md").read_text()
+    assert "| SPH | 3000 | – | – | – | – | – | – | no reference (h0) run at hand |" in md
+    assert ("| VOF | 2000 | 1000 | – | – | – | – | – | P_th: the reference run has no "
+            "section at X_obs") in md
+    assert "SPH no run in " + str(runs / "slope20_h0" / "sph") in md
 
 
 def test_damaged_or_disjoint_runs(tmp_path, capsys):
