@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from foamlib import FoamFieldFile
+from foamlib import FoamFieldFile, FoamFile
 
 from .generate import read_meta
 
@@ -214,17 +214,77 @@ def read_field(case_dir: str | Path, name: str, time_dir: Path | None = None) ->
 
 def final_alpha(case_dir: str | Path) -> dict[str, np.ndarray]:
     """Cell centres (x, y), cell sizes (width, height) and alpha of the latest written time."""
+    td = latest_time_dir(Path(case_dir))
+    return _alpha_fields(Path(case_dir), _internal_of(Path(case_dir), td), float(td.name))
+
+
+def _time_dirs(folder: Path) -> dict[float, Path]:
+    out = {}
+    for d in folder.glob("*"):
+        try:
+            out[float(d.name)] = d
+        except ValueError:
+            continue
+    return out
+
+
+def write_times(case_dir: str | Path) -> list[float]:
+    """Times whose fields were written: reconstructed, or only in the processor folders (a
+    parallel run reconstructs its latest time alone)."""
     case_dir = Path(case_dir)
+    times = set(_time_dirs(case_dir))
+    times |= set(_time_dirs(case_dir / "processor0"))
+    return sorted(t for t in times if t > 0.0 or (case_dir / "0" / "C").is_file())
+
+
+def alpha_at(case_dir: str | Path, t: float, tol: float = 1e-6) -> dict[str, np.ndarray] | None:
+    """:func:`final_alpha` at the written time within ``tol`` of ``t`` (None if none).
+
+    A time found only in ``processor*/`` is gathered through each processor's
+    ``cellProcAddressing`` (local cell -> global cell), so no OpenFOAM tool is needed.
+    """
+    case_dir = Path(case_dir)
+    if not (case_dir / "0" / "C").is_file():
+        return None
+    for where in (case_dir, case_dir / "processor0"):
+        hit = [(abs(tt - t), tt, d) for tt, d in _time_dirs(where).items() if abs(tt - t) <= tol]
+        if not hit:
+            continue
+        _, tt, d = min(hit)
+        if where == case_dir:
+            return _alpha_fields(case_dir, _internal_of(case_dir, d), tt)
+        return _alpha_fields(case_dir, _gather(case_dir, d.name), tt)
+    return None
+
+
+def _internal_of(case_dir: Path, td: Path) -> np.ndarray:
+    meta = read_meta(case_dir)
+    return _internal(td / f"alpha.{meta['params']['phase']}", meta["cells"])
+
+
+def _gather(case_dir: Path, time_name: str) -> np.ndarray:
+    """A decomposed alpha field put together on the global cells."""
+    meta = read_meta(case_dir)
+    out = np.full(meta["cells"], np.nan)
+    for proc in sorted(case_dir.glob("processor*")):
+        addr = np.asarray(FoamFile(proc / "constant" / "polyMesh" / "cellProcAddressing")[None],
+                          dtype=int)
+        out[addr] = _internal(proc / time_name / f"alpha.{meta['params']['phase']}", len(addr))
+    if np.isnan(out).any():
+        raise ValueError(f"{case_dir}: processor folders do not cover every cell at "
+                         f"{time_name}")
+    return out
+
+
+def _alpha_fields(case_dir: Path, alpha: np.ndarray, time: float) -> dict[str, np.ndarray]:
     meta = read_meta(case_dir)
     n = meta["cells"]
     c = _internal(case_dir / "0" / "C", n)
-    td = latest_time_dir(case_dir)
-    alpha = _internal(td / f"alpha.{meta['params']['phase']}", n)
     g = meta["grid"]
     xf, yf = _faces(g["xb"], g["nx"]), _faces(g["yb"], g["ny"])
     ix = np.clip(np.searchsorted(xf, c[:, 0]) - 1, 0, len(xf) - 2)
     iy = np.clip(np.searchsorted(yf, c[:, 1]) - 1, 0, len(yf) - 2)
-    return {"x": c[:, 0], "y": c[:, 1], "alpha": alpha, "time": np.array(float(td.name)),
+    return {"x": c[:, 0], "y": c[:, 1], "alpha": alpha, "time": np.array(time),
             "width": xf[ix + 1] - xf[ix], "height": yf[iy + 1] - yf[iy],
             "dx": np.array(meta["params"]["dx"])}
 
