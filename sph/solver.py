@@ -85,6 +85,8 @@ class Solver:
         self.mass_out = 0.0
         self.ghosts_last = 0
         self.mu = np.zeros_like(self.x)
+        from .health import Monitor  # here: health imports SimulationError from this module
+        self.health: Monitor | None = Monitor.for_scene(scene)  # None: no blow-up checks
 
     @property
     def t(self) -> float:
@@ -116,6 +118,8 @@ class Solver:
                                       self.scene.t_end, max_steps)
             max_steps -= self.steps - before
             self.ghosts_last = ng
+            if getattr(self, "health", None) is not None:  # raises health.BlowUp
+                self.health.check(self, reason)
             if reason == st.NOT_FINITE:
                 raise SimulationError(f"non-finite velocity or acceleration at step "
                                       f"{self.steps}, t = {self.t:.6g} s")
