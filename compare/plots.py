@@ -40,6 +40,22 @@ def _line(ax, s: Series, code: str, quantity: str, probe: str, scale: float = 1.
                 lw=st.get("lw", 1.6), alpha=st.get("alpha", 1.0))
 
 
+def time_view(runs: Runs, margin: float = 0.15) -> float | None:
+    """End of the time axis when one run is much longer than the other (a 10 s VOF baseline
+    beside a short SPH run would squeeze the SPH curves): the shorter end plus ``margin`` of
+    it; None when the runs end within a factor 1.5 of each other (or only one ran)."""
+    ends = [float(s.get("front", "bed")[0].max(initial=0.0)) for s in runs.values()]
+    if len(ends) < 2 or min(ends) <= 0.0 or max(ends) <= 1.5 * min(ends):
+        return None
+    return min(ends) * (1.0 + margin)
+
+
+def clip_time(s: Series, t_hi: float) -> Series:
+    """The rows of a series up to ``t_hi``."""
+    keep = s.time <= t_hi
+    return Series(s.time[keep], s.quantity[keep], s.probe[keep], s.value[keep])
+
+
 def save(fig: Figure, path: Path) -> Path:
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
@@ -70,9 +86,10 @@ def front(runs: Runs, case: Case) -> Figure:
 
 
 def per_sensor(runs: Runs, case: Case, quantity: str, ylabel: str, title: str) -> Figure:
-    """One panel per sensor X1..Xn for ``quantity``."""
+    """One panel per sensor X1..Xn for ``quantity`` (one y scale: a sensor the flow has not
+    reached yet shows a flat line, not its round-off blown up)."""
     n = max(1, len(case.sensors.x))
-    fig, axes = _fig(n, 1, h=2.4, sharex=True)
+    fig, axes = _fig(n, 1, h=2.4, sharex=True, sharey=True)
     for i, ax in enumerate(axes):
         probe = f"X{i + 1}"
         for code, s in runs.items():
@@ -81,7 +98,7 @@ def per_sensor(runs: Runs, case: Case, quantity: str, ylabel: str, title: str) -
         ax.set_ylabel(ylabel)
         ax.set_title(f"{probe} (x = {xs:g} m)", fontsize=9, loc="left")
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].legend(loc="upper left", fontsize=8)  # before the flow arrives: empty
     axes[-1].set_xlabel("time since release t (s)")
     fig.suptitle(f"{case.name}: {title}", y=1.0)
     return fig
@@ -143,6 +160,7 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
             scale = "symlog"  # peaks an order of magnitude apart: keep the smaller readable
             for ax in (ax_p, ax_z):
                 ax.set_yscale("symlog", linthresh=1.0)
+                ax.set_ylim(bottom=-1.0)  # raw suction spikes clipped: the space is for peaks
     if contact:
         ax_z.set_xlim(min(contact) - 0.01, max(contact) + 0.05)
         ax_z.set_title("zoom on the rise (dotted: first contact)", fontsize=9, loc="left")
@@ -159,60 +177,4 @@ def obstacle(runs: Runs, case: Case, window: float) -> Figure:
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    return fig
-
-
-def snapshot(case: Case, particles: dict[str, np.ndarray] | None, t: float,
-             vof: dict[str, np.ndarray] | None = None, foam: Series | None = None,
-             ax=None, x_max: float | None = None) -> Figure | None:
-    """SPH particles coloured by pressure over the VOF free surface at one time.
-
-    ``vof`` is the foam adapter's ``final_alpha.npz`` (cell centres, alpha), drawn as the
-    alpha = 0.5 contour when its time matches ``t``; otherwise the VOF front and sensor
-    depths at ``t`` (from its series) are marked. ``x_max`` fixes the right edge (the same
-    for every snapshot of a report); by default it follows the fluid.
-    """
-    fig = None
-    if ax is None:
-        fig, (ax,) = _fig(h=2.6)
-    xmax = 0.1
-    if particles is not None and len(particles["x"]):
-        p = particles["pressure"]
-        lim = np.percentile(np.abs(p), 99) or 1.0
-        sc = ax.scatter(particles["x"], particles["y"], c=p / 1e3, s=3, cmap="viridis",
-                        vmin=min(0.0, np.percentile(p, 1) / 1e3), vmax=lim / 1e3,
-                        linewidths=0)
-        plt.colorbar(sc, ax=ax, label="SPH pressure (kPa)", pad=0.01, fraction=0.04)
-        xmax = max(xmax, float(particles["x"].max()))
-    label = "VOF: not available at this time"
-    if vof is not None and abs(float(vof["time"]) - t) < 1e-6:
-        x, y, a = vof["x"], vof["y"], vof["alpha"]
-        sel = x <= xmax + 0.3
-        ax.tricontour(x[sel], y[sel], a[sel], levels=[0.5], colors="tab:orange",
-                      linewidths=1.5)
-        xmax = max(xmax, float(x[sel][a[sel] > 0.5].max(initial=0.0)))
-        label = "VOF alpha = 0.5 (orange line)"
-    elif foam is not None:
-        tf, xf = foam.get("front", "bed")
-        if len(tf) and tf[0] - 1e-9 <= t <= tf[-1] + 1e-9:  # no extrapolation
-            xv = float(np.interp(t, tf, xf))
-            ax.axvline(xv, color="tab:orange", ls="--", lw=1.5)
-            xmax = max(xmax, xv)
-            pts = [(0.0, F.value_at(*foam.get("depth", "upstream"), t))]
-            pts += [(xs, F.value_at(*foam.get("depth", f"X{i + 1}"), t))
-                    for i, xs in enumerate(case.sensors.x) if xs < xv]
-            pts = [(x0, d) for x0, d in pts if d is not None]
-            if pts:
-                ax.plot(*zip(*pts), "s", color="tab:orange", ms=6, mfc="none")
-            label = "VOF: front (dashed) and depths at the sensors (squares)"
-    if case.has_obstacle:
-        ob = case.obstacle
-        ax.add_patch(plt.Rectangle((ob.x, 0), ob.thickness, ob.height, color="0.2"))
-    ax.axhline(0, color="k", lw=1)
-    ax.set_xlim(0, min(case.flume.length, (x_max if x_max is not None else xmax) + 0.1))
-    ax.set_ylim(-0.01, case.reservoir.depth * 1.1)
-    ax.set_aspect("equal")
-    ax.set_title(f"t = {t:.3g} s   {label}", fontsize=9, loc="left")
-    ax.set_xlabel("x along the bed (m)")
-    ax.set_ylabel("y (m)")
     return fig

@@ -14,14 +14,11 @@ import html
 import math
 import os
 import shutil
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from . import design
-from . import filters as F
+from . import snapshots
 from . import plots
 from .baseline import replace_dir
 from .case import Case, loads
@@ -31,7 +28,6 @@ from .series import Series, read_csv, read_json, write_json
 
 CODES = ("sph", "foam")
 NAMES = {"sph": "SPH", "foam": "VOF (interFoam)"}
-MAX_SNAPSHOTS = 4
 
 
 class Run:
@@ -135,11 +131,18 @@ def _figures(runs: dict[str, Run], case: Case, dest: Path) -> list[tuple[str, st
     """Render all PNGs into ``dest``; returns (file name, caption) pairs."""
     s = {c: r.series for c, r in runs.items()}
     out = []
+    cut = ""
+    t_view = plots.time_view(s)
+    if t_view is not None:  # a long VOF baseline beside a short SPH run: keep SPH readable
+        ends = ", ".join(f"{NAMES[c]} to {float(x.get('front', 'bed')[0].max()):.3g} s"
+                         for c, x in s.items())
+        cut = f" Time axis cut at {t_view:.3g} s ({ends})."
+        s = {c: plots.clip_time(x, t_view) for c, x in s.items()}
 
-    def add(fig, name, caption):
+    def add(fig, name, caption, timed=True):
         if fig is not None:
             plots.save(fig, dest / name)
-            out.append((name, caption))
+            out.append((name, caption + (cut if timed else "")))
 
     add(plots.front(s, case), "front.png", "Front position (largest x of the fluid body "
         "within 2 cm of the bed)." + (" Circles: Martin & Moyce (1952)."
@@ -156,58 +159,13 @@ def _figures(runs: dict[str, Run], case: Case, dest: Path) -> list[tuple[str, st
         add(plots.obstacle(s, case, FILTER_WINDOW), "obstacle.png",
             f"Obstacle window: raw maximum pressure (pale) and its {FILTER_WINDOW * 1e3:g} ms "
             "moving average (thick); zoom on the rise; force on the upstream face.")
-    for k, (t, fig) in enumerate(_snapshots(runs, case)):
-        add(fig, f"snapshot_{k}.png", f"t = {t:.3g} s: SPH particles coloured by pressure "
-            "over the VOF free surface where available.")
+    sph, foam = runs.get("sph"), runs.get("foam")
+    snaps = snapshots.report_figures(
+        sph.path if sph else None, float(sph.meta.get("t_end", case.run.t_end)) if sph else None,
+        foam.path if foam else None, foam.series if foam else None, case)
+    for k, (fig, caption) in enumerate(snaps):
+        add(fig, f"snapshot_{k}.png", caption, timed=False)
     return out
-
-
-def _snapshots(runs: dict[str, Run], case: Case):
-    """(time, figure) of up to MAX_SNAPSHOTS SPH particle states, the last being final.vtu."""
-    sph = runs.get("sph")
-    foam = runs.get("foam")
-    vof = None
-    if foam is not None and (foam.path / "final_alpha.npz").is_file():
-        with np.load(foam.path / "final_alpha.npz") as z:
-            vof = {k: z[k] for k in z.files}
-    items: list[tuple[float, Path | None]] = []
-    if sph is not None:
-        items = _pvd(sph.path)
-        if (sph.path / "final.vtu").is_file():
-            t_fin = float(sph.meta.get("t_end", case.run.t_end))
-            items = [it for it in items if abs(it[0] - t_fin) > 1e-9]
-            items.append((t_fin, sph.path / "final.vtu"))
-    elif vof is not None:
-        items = [(float(vof["time"]), None)]
-    if len(items) > MAX_SNAPSHOTS:
-        pick = np.unique(np.linspace(0, len(items) - 1, MAX_SNAPSHOTS).round().astype(int))
-        items = [items[i] for i in pick]
-    if not items:
-        return
-    t_last = max(t for t, _ in items)
-    reach = [float(F.clip(*r.series.get("front", "bed"), 0.0, t_last)[1].max(initial=0.0))
-             for r in runs.values()]
-    x_max = max(reach + [case.obstacle.x + case.obstacle.thickness if case.has_obstacle
-                         else 0.0])
-    for t, path in items:
-        yield t, plots.snapshot(case, _read_vtu(path) if path else None, t, vof,
-                                foam.series if foam else None, x_max=x_max)
-
-
-def _pvd(sph_dir: Path) -> list[tuple[float, Path]]:
-    pvd = sph_dir / "snapshots.pvd"
-    if not pvd.is_file():
-        return []
-    root = ET.parse(pvd).getroot()
-    return [(float(d.get("timestep")), sph_dir / d.get("file")) for d in root.iter("DataSet")
-            if (sph_dir / d.get("file")).is_file()]
-
-
-def _read_vtu(path: Path) -> dict[str, np.ndarray]:
-    import meshio
-    m = meshio.read(path)
-    return {"x": m.points[:, 0], "y": m.points[:, 1],
-            "pressure": np.asarray(m.point_data["pressure"], float)}
 
 
 # --------------------------------------------------------------------------- text
