@@ -14,7 +14,7 @@ run it is compared with serves it over the common time (the comparison says so).
 The key is recomputed from the ``case_toml`` the adapters record in ``run.json``, so baselines
 stored by another tool (``compare.foam_baselines``) are checked the same way. A baseline is
 replaced atomically: the new folder is written beside the old one and renamed into place, so a
-reader finds the old complete baseline or the new complete one.
+reader finds the old complete baseline or the new complete one (:mod:`compare.outdir`).
 """
 from __future__ import annotations
 
@@ -22,14 +22,14 @@ import datetime as dt
 import hashlib
 import json
 import os
-import shutil
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from . import outdir
 from .case import PHYSICAL_SECTIONS, Case, CaseError, loads
-from .series import Series, read_csv, read_json, write_json
+from .series import Series, atomic_copy, read_csv, read_json, write_json
 
 # the store; COMPARE_BASELINES points elsewhere (a scratch store for trials and tests)
 BASELINES = Path(os.environ.get("COMPARE_BASELINES") or Path(__file__).parent / "baselines")
@@ -157,44 +157,21 @@ def store(case: Case, code: str, run_dir: Path, overrides: dict[str, Any] | None
         raise BaselineError(f"{run_dir} was run with another case definition: "
                             f"{differences(made, case, code)}")
     dest = folder(case.name, code, root)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.parent / f".{code}.new-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    try:
-        shutil.copy2(run_dir / "series.csv", tmp / "series.csv")
-        shutil.copy2(run_dir / "run.json", tmp / "run.json")
+    with outdir.writing(dest) as tmp:  # locked, written aside, swapped in whole
+        atomic_copy(run_dir / "series.csv", tmp / "series.csv")
+        atomic_copy(run_dir / "run.json", tmp / "run.json")
         write_json(tmp / "baseline.json", {
             "case": case.name, "code": code, "key": key(case, code),
             "overrides": overrides or {}, "t_end": meta.get("t_end"),
             "openfoam_version": meta.get("openfoam_version"),
             "stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
             "source": str(run_dir.resolve()), "code_version": code_version()})
-        replace_dir(tmp, dest)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return dest
 
 
 def replace_dir(new: Path, dest: Path) -> None:
-    """Put the complete folder ``new`` in place of ``dest`` by renames.
-
-    The old folder is renamed aside, the new one renamed in, the old one removed; if the
-    second rename fails the old folder is put back. A reader sees the old or the new folder
-    whole (or, for an instant between the two renames, none).
-    """
-    new, dest = Path(new), Path(dest)
-    old = dest.parent / f".{dest.name}.old-{os.getpid()}"
-    shutil.rmtree(old, ignore_errors=True)
-    if dest.exists():
-        os.rename(dest, old)
-    try:
-        os.rename(new, dest)
-    except BaseException:
-        if old.exists() and not dest.exists():
-            os.rename(old, dest)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
+    """Put the complete folder ``new`` in place of ``dest`` (:func:`compare.outdir.swap_in`)."""
+    outdir.swap_in(new, dest)
 
 
 def code_version() -> dict[str, Any]:

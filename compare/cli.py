@@ -5,9 +5,11 @@ update``, ``compare regress``, ``compare sweep``.
 stored baseline when it matches the case (else, or with ``--fresh``, OpenFOAM runs; without
 OpenFOAM a missing or mismatched baseline is an error), then the report is written.
 ``--code sph|foam|both`` runs codes alone. Every bad input (case file, option,
-geometry, missing OpenFOAM, missing or mismatched baseline, an existing result) ends with one
-line on stderr and exit status 2, before anything is written. ``compare regress`` exits 1 on a
-regression.
+geometry, missing OpenFOAM, missing or mismatched baseline, an existing result, a result
+folder another run is writing) ends with one line on stderr and exit status 2, before anything
+is written. A run that starts and then fails (:class:`compare.failure.RunFailed`) ends with
+one line naming the criterion and the time, then its details, and exit status 3.
+``compare regress`` exits 1 on a regression.
 """
 from __future__ import annotations
 
@@ -17,10 +19,12 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from . import cases
+from . import cases, outdir
 from .case import Case, CaseError, load, parse_override
+from .failure import RunFailed
 
 EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 3  # a run that started and failed (blow-up, solver error): not bad input
 CODES = ("sph", "foam")
 DEFAULT_CASE = "slope20_h5"
 
@@ -178,6 +182,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         if (target / "run.json").exists() and not (args.force or args.resume):
             raise CaseError(f"{target} already holds a result (use --force to replace it)")
     runners = [_runner(code) for code in codes]  # fails (exit 2) before anything is written
+    with outdir.locked(*(root / code for code in codes)):
+        return _run_codes(args, case, root, codes, runners)
+
+
+def _run_codes(args: argparse.Namespace, case: Case, root: Path, codes: tuple[str, ...],
+               runners: list) -> int:
+    for code in codes:  # again under the lock: another run may have finished meanwhile
+        if (root / code / "run.json").exists() and not (args.force or args.resume):
+            raise CaseError(f"{root / code} already holds a result (use --force to replace it)")
     for code, runner in zip(codes, runners):
         meta = runner(case, root / code, progress=not args.quiet, resume=args.resume)
         print(f"{code}: {case.name} done in {meta['wall_time_s']:.1f} s -> {root / code}")
@@ -197,8 +210,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         if done and not (args.force or args.resume):
             raise CaseError(f"{root / part} already holds a result (use --force to replace "
                             "it or --resume to continue)")
-    return compare_case(case, root, fresh=args.fresh, progress=not args.quiet,
-                        resume=args.resume, case_fresh=case_fresh)
+    with outdir.locked(*(root / part for part in ("sph", "foam", "report"))):
+        return compare_case(case, root, fresh=args.fresh, progress=not args.quiet,
+                            resume=args.resume, case_fresh=case_fresh)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -206,7 +220,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     d = args.dir
     if not d.is_dir():
         raise CaseError(f"{d} is not a run folder")
-    doc = render_report(d)
+    with outdir.locked(d / "report"):
+        doc = render_report(d)
     print(f"report: {d / 'report' / 'index.html'} ({doc['verdict']})")
     return 0
 
@@ -302,6 +317,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         msg = " ".join(str(e).split())  # one line, whatever user text the message quotes
         print(f"compare: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except RunFailed as e:
+        print(f"compare: run failed: {e.reason}", file=sys.stderr)
+        if e.details:
+            print(e.details, file=sys.stderr)
+        return EXIT_RUN_FAILED
     except KeyboardInterrupt:
         print("compare: interrupted", file=sys.stderr)
         return 130

@@ -17,6 +17,7 @@ Output in ``out_dir`` (``<runs>/<case>/foam/``): ``case/`` (the OpenFOAM case wi
 """
 from __future__ import annotations
 
+import io
 import json
 import shutil
 import time
@@ -31,8 +32,10 @@ from foam_cases import FlumeParams, ParamError, read_meta, write_case
 from foam_cases.reader import final_alpha, read_probes, read_rows, read_volume
 from foam_cases.runner import FoamError, FoamNotFound, openfoam_version, run
 
+from . import outdir
 from .case import PHYSICAL_SECTIONS, Case, CaseError
-from .series import Series, write_csv, write_json
+from .failure import RunFailed
+from .series import Series, atomic_write_bytes, atomic_write_text, write_csv, write_json
 
 NOT_FOUND = ("OpenFOAM (interFoam) not found: install Debian's openfoam package "
              "(apt-get install -y openfoam) and source /usr/share/openfoam/etc/bashrc")
@@ -40,8 +43,8 @@ VOLUME_TOL = 1e-3  # relative drift of the mud volume allowed before the outflow
 OUTFLOW_ALPHA = 1e-3  # mud in the last bed cell: the outflow has started
 
 
-class FoamRunError(CaseError):
-    """interFoam failed (message: the reason and the end of the log)."""
+class FoamRunError(RunFailed):
+    """interFoam (or a utility) failed: the reason, then the end of the log (exit 3)."""
 
 
 def check_available() -> str:
@@ -131,9 +134,16 @@ def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = Fal
     p = to_params(case)
     out_dir = Path(out_dir)
     case_dir = out_dir / "case"
-    rows = read_rows(case_dir)
+    try:
+        rows = read_rows(case_dir)
+        alpha = final_alpha(case_dir)
+    except (OSError, ValueError, KeyError, IndexError) as e:
+        raise FoamRunError(f"interFoam finished but its output in {case_dir} cannot be read "
+                           f"({type(e).__name__}: {e})") from None
     write_csv(out_dir / "series.csv", Series.from_rows(rows))
-    np.savez_compressed(out_dir / "final_alpha.npz", **final_alpha(case_dir))
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **alpha)
+    atomic_write_bytes(out_dir / "final_alpha.npz", buf.getvalue())
     meta = read_meta(case_dir)
     doc = {
         "code": "foam", "case": case.name, "case_hash": case.hash(),
@@ -173,6 +183,18 @@ def run_case(case: Case, out_dir: Path, progress: bool = True, resume: bool = Fa
     p = to_params(case)  # every bad input fails here, before anything is written
     check_available()
     out_dir = Path(out_dir)
+    marker = outdir.RESUME_MARKERS["foam"]
+    found = outdir.find_partial(out_dir, marker) if resume else None
+    if found is not None and not _same_run(read_meta(found / "case")["params"], p.as_dict()):
+        raise CaseError(f"{found / 'case'} holds a different run: cannot resume it "
+                        "(use --force to start over)")
+    # written whole in <out_dir>.partial and swapped in at the end (compare.outdir)
+    with outdir.writing(out_dir, marker if found is not None else None) as work:
+        return _run(case, p, work, progress, found is not None)
+
+
+def _run(case: Case, p: FlumeParams, out_dir: Path, progress: bool, resume: bool
+         ) -> dict[str, Any]:
     case_dir = out_dir / "case"
     t0 = time.monotonic()
     can_resume = resume and (case_dir / "foam_case.json").is_file()
@@ -192,7 +214,8 @@ def run_case(case: Case, out_dir: Path, progress: bool = True, resume: bool = Fa
     except FoamNotFound as e:
         raise CaseError(f"{NOT_FOUND} ({e})") from None
     except FoamError as e:
-        raise FoamRunError(f"foam run of {case.name} failed: {e}") from None
+        raise FoamRunError(f"foam run of {case.name}: {e.reason}",
+                           _details(e, out_dir)) from None
     return summarize(case, out_dir, time.monotonic() - t0, info["resumed"])
 
 
@@ -200,8 +223,18 @@ def _extend(case_dir: Path, p: FlumeParams) -> None:
     """Let a resumed run go on to a later ``t_end``."""
     meta = read_meta(case_dir)
     meta["params"]["t_end"] = p.t_end
-    (case_dir / "foam_case.json").write_text(json.dumps(meta, indent=1), encoding="utf-8")
+    atomic_write_text(case_dir / "foam_case.json", json.dumps(meta, indent=1))
     FoamFile(case_dir / "system" / "controlDict")["endTime"] = p.t_end
+
+
+def _details(e: FoamError, out_dir: Path) -> str:
+    """The log's last lines and where the failed run was left, for the error message."""
+    lines = []
+    if e.log is not None:
+        lines += [f"last lines of {e.log}:"] + [f"  | {ln}" for ln in e.tail.splitlines()]
+    lines.append(f"the failed run is left in {out_dir} (--resume continues it from its "
+                 "latest written time, --force starts over)")
+    return "\n".join(lines)
 
 
 def _count_steps(case_dir: Path) -> int:

@@ -8,7 +8,6 @@ stored baseline when it matches (else, with ``fresh``, run interFoam), then writ
 from __future__ import annotations
 
 import re
-import shutil
 import sys
 import tempfile
 from dataclasses import dataclass, field
@@ -16,10 +15,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from . import baseline as B
-from . import cases
+from . import cases, outdir
 from .case import Case, CaseError, from_dict, loads
 from .metrics import Comparison, compare, load_tolerances
-from .series import Series, read_csv, read_json, write_json
+from .series import Series, atomic_copy, read_csv, read_json, write_json
 
 Runner = Callable[..., dict[str, Any]]
 
@@ -45,12 +44,13 @@ def installed_openfoam() -> str | None:
 
 
 def copy_baseline(base: B.Baseline, dest: Path) -> None:
-    """Put a stored baseline into a run folder as if it had run there (marked as such)."""
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(base.path / "series.csv", dest / "series.csv")
-    meta = dict(base.meta)
-    meta["from_baseline"] = str(base.path)
-    write_json(dest / "run.json", meta)
+    """Put a stored baseline into a run folder as if it had run there (marked as such);
+    the folder is replaced whole (:func:`compare.outdir.writing`)."""
+    with outdir.writing(dest) as work:
+        atomic_copy(base.path / "series.csv", work / "series.csv")
+        meta = dict(base.meta)
+        meta["from_baseline"] = str(base.path)
+        write_json(work / "run.json", meta)
 
 
 def h0_case(case: Case) -> Case | None:

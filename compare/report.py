@@ -3,8 +3,8 @@
 Reads ``sph/`` and ``foam/`` (each ``series.csv`` + ``run.json``; the VOF side may be a copy of
 a stored baseline), computes the metrics, and writes ``report/``: ``index.html`` (self-contained,
 PNGs embedded as base64), ``report.md`` (the Markdown twin, linking the PNG files beside it),
-the PNGs and ``metrics.json``. The folder is replaced as a whole (see
-:func:`compare.baseline.replace_dir`), so a reader never sees half a report.
+the PNGs and ``metrics.json``. The folder is written aside and replaced as a whole, under a
+lock (:func:`compare.outdir.writing`), so a reader never sees half a report.
 """
 from __future__ import annotations
 
@@ -12,19 +12,16 @@ import base64
 import datetime as dt
 import html
 import math
-import os
-import shutil
 from pathlib import Path
 from typing import Any
 
 from . import design
 from . import snapshots
-from . import plots
-from .baseline import replace_dir
+from . import outdir, plots
 from .case import Case, loads
 from .experiments import martin_moyce_errors
 from .metrics import FILTER_WINDOW, Comparison, compare, load_tolerances
-from .series import Series, read_csv, read_json, write_json
+from .series import Series, atomic_write_text, read_csv, read_json, write_json
 
 CODES = ("sph", "foam")
 NAMES = {"sph": "SPH", "foam": "VOF (interFoam)"}
@@ -78,17 +75,12 @@ def render(case_dir: Path, sph_h0: Series | None = None, foam_h0: Series | None 
         "comparison": comp.as_dict() if comp else None,
         "verdict": _overall(comp, why_not), "h0": h0_notes,
         "experiment": _experiment(runs, case)}
-    tmp = case_dir / f".report.new-{os.getpid()}"
-    tmp.mkdir(parents=True, exist_ok=False)
-    try:
+    with outdir.writing(case_dir / "report") as tmp:
         figs = _figures(runs, case, tmp)
         write_json(tmp / "metrics.json", doc)
         sections = _sections(runs, case, comp, doc)
-        (tmp / "report.md").write_text(_markdown(case, sections, figs), encoding="utf-8")
-        (tmp / "index.html").write_text(_html(case, sections, figs, tmp), encoding="utf-8")
-        replace_dir(tmp, case_dir / "report")
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        atomic_write_text(tmp / "report.md", _markdown(case, sections, figs))
+        atomic_write_text(tmp / "index.html", _html(case, sections, figs, tmp))
     return doc
 
 

@@ -5,7 +5,6 @@ indexed by ``<out>/snapshots.pvd``, and ``<out>/final.vtu``.
 """
 from __future__ import annotations
 
-import os
 import pickle
 import platform
 import signal
@@ -24,8 +23,9 @@ from sph.scene import Numerics, Scene, block_of_particles, hydrostatic_density
 from sph.solver import Solver, run
 from sph.vtk import SnapshotWriter, write_vtu
 
+from . import outdir
 from .case import PHYSICAL_SECTIONS, Case, CaseError
-from .series import Series, write_csv, write_json
+from .series import Series, atomic_write_bytes, write_csv, write_json
 
 FRONT_BAND = 0.02  # m: the front is taken within 2 cm of the bed (DESIGN.md)
 OBSTACLE_SECTION = "Xobs"  # the section at the obstacle face, named apart from X1, X2, ...
@@ -92,7 +92,7 @@ def probes_of(case: Case) -> list[Probe]:
 
 
 def _checkpoint_path(out: Path) -> Path:
-    return out / "checkpoint.pkl"
+    return out / outdir.RESUME_MARKERS["sph"]
 
 
 def _load_checkpoint(out: Path, case: Case) -> tuple[Solver, list]:
@@ -107,12 +107,9 @@ def _load_checkpoint(out: Path, case: Case) -> tuple[Solver, list]:
 
 
 def _save_checkpoint(out: Path, case: Case, solver: Solver, writer: SnapshotWriter | None) -> None:
-    path = _checkpoint_path(out)
-    tmp = path.with_name(".checkpoint.pkl.tmp")
-    with open(tmp, "wb") as f:
-        pickle.dump({"case_hash": case.hash(PHYSICAL_SECTIONS + ("sph",)), "solver": solver,
-                     "snapshots": writer.entries if writer else []}, f)
-    os.replace(tmp, path)
+    atomic_write_bytes(_checkpoint_path(out), pickle.dumps(
+        {"case_hash": case.hash(PHYSICAL_SECTIONS + ("sph",)), "solver": solver,
+         "snapshots": writer.entries if writer else []}))
 
 
 @contextmanager
@@ -134,10 +131,19 @@ def _sigterm_as_interrupt():
 def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False) -> dict[str, Any]:
     """Run the SPH side of a case into ``out``; returns the run metadata (also run.json).
 
-    A checkpoint (``checkpoint.pkl``) is written every minute of wall time and when the run
-    is interrupted (Ctrl-C, SIGTERM); ``resume=True`` continues from it.
+    The run is written in ``<out>.partial`` and swapped in whole at the end, under a lock
+    (:mod:`compare.outdir`): ``out`` holds the old complete result or the new one. A
+    checkpoint (``checkpoint.pkl``) is written there every minute of wall time and when the
+    run is interrupted (Ctrl-C, SIGTERM); ``resume=True`` continues from it.
     """
     out = Path(out)
+    if resume and outdir.find_partial(out, outdir.RESUME_MARKERS["sph"]) is None:
+        raise CaseError(f"nothing to resume in {out}: no checkpoint.pkl")
+    with outdir.writing(out, outdir.RESUME_MARKERS["sph"] if resume else None) as work:
+        return _run(case, work, progress, resume)
+
+
+def _run(case: Case, out: Path, progress: bool, resume: bool) -> dict[str, Any]:
     solver, entries = _load_checkpoint(out, case) if resume else (None, [])
     scene = solver.scene if solver else scene_of(case)
     probes = solver.probes if solver else probes_of(case)

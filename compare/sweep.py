@@ -213,24 +213,34 @@ def _plots(rows: list[dict[str, Any]], dest: Path) -> None:
     from . import plots
     plt = plots.plt
     style = {"sph": ("tab:blue", "o-"), "foam": ("tab:orange", "s--"), "paper": ("k", "^:")}
-    for tab, ylabel, idx in (("table1", "integrated momentum at X1, obstacle / h0", 0),
-                             ("table2_ref", "peak / P_ref", 0), ("table2_th", "peak / P_th", 0)):
+    names = {"sph": "SPH", "foam": "VOF", "paper": "paper (SPH)"}
+    for tab, title, ylabel in (
+            ("table1", "Table 1: integrated momentum at X1 at T_max, obstacle / reference flow",
+             "integrated momentum at X1, obstacle / h0"),
+            ("table2_ref", "Table 2: peak obstacle pressure / P_ref", "peak / P_ref"),
+            ("table2_th", "Table 2: peak obstacle pressure / P_th (rho U^2 at X_obs)",
+             "peak / P_th")):
         fig, ax = plt.subplots(figsize=(7, 4))
+        empty = []
         for (src, slope) in sorted({(r["source"], r["slope"]) for r in rows if r["table"] == tab}):
-            pts = sorted((r["height_cm"], r["values"][idx]) for r in rows if r["table"] == tab
+            pts = sorted((r["height_cm"], r["values"][0]) for r in rows if r["table"] == tab
                          and r["source"] == src and r["slope"] == slope
-                         and r["values"][idx] is not None)
+                         and r["values"][0] is not None)
+            label = f"{names.get(src, src)} {slope} %"
             if pts:
                 c, fmt = style.get(src, ("0.5", "x-"))
                 ax.plot(*zip(*pts), fmt, color=c, alpha=1.0 if slope == 20 else 0.55,
-                        label=f"{src} {slope} %")
-        ax.set(xlabel="obstacle height (cm)", ylabel=ylabel, title=tab.replace("_", " "))
+                        label=label)
+            else:
+                empty.append(label)
+        ax.set(xlabel="obstacle height (cm)", ylabel=ylabel)
+        ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
         if ax.lines:
             ax.legend(fontsize=8)
-        else:  # e.g. no P_th: reference runs made before the Xobs section
-            ax.text(0.5, 0.5, "no values: see the notes in tables.md", ha="center",
-                    transform=ax.transAxes)
+        if empty:  # e.g. no P_th: reference runs made before the Xobs section
+            fig.text(0.5, -0.01, f"no values for {', '.join(empty)}: see the notes in "
+                     "tables.md", ha="center", va="top", fontsize=8)
         plots.save(fig, dest / f"{tab}.png")
 
 

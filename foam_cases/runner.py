@@ -27,7 +27,17 @@ TAIL = 25  # log lines quoted in an error
 
 
 class FoamError(RuntimeError):
-    """An OpenFOAM step failed; the message ends with the last lines of its log."""
+    """An OpenFOAM step failed; the message ends with the last lines of its log.
+
+    ``reason`` is the one-line cause (criterion and simulated time), ``log`` the log file
+    and ``tail`` its last lines (empty when there is no log).
+    """
+
+    def __init__(self, reason: str, log: Path | None = None):
+        self.reason, self.log = reason, log
+        self.tail = _tail(log) if log is not None else ""
+        super().__init__(reason if log is None else
+                         f"{reason}; last lines of {log}:\n{self.tail}")
 
 
 class FoamNotFound(FoamError):
@@ -85,7 +95,7 @@ def run_tool(case_dir: Path, app: str, *args: str) -> None:
                             stderr=subprocess.STDOUT, check=False).returncode
     text = log.read_text(errors="replace")
     if rc != 0 or "FOAM FATAL" in text:
-        raise FoamError(f"{app} failed (exit {rc}); last lines of {log}:\n{_tail(log)}")
+        raise FoamError(f"{app} failed (exit {rc})", log)
 
 
 def time_dirs(case_dir: Path, ranks: int) -> list[float]:
@@ -136,21 +146,42 @@ def _check_outflow_order(case_dir: Path) -> None:
     expected = meta["rho_air"] * (meta["gravity"][0] * cf[:, 0] + meta["gravity"][1] * cf[:, 1])
     got = np.asarray(bf["outflow"]["p"], dtype=float)
     if got.shape != expected.shape or np.abs(got - expected).max() > 1e-6:
-        raise FoamError("the outflow air pressure does not match the mesh's face order")
+        raise FoamError("the outflow air pressure does not match the mesh's face order "
+                        "(0/p_rgh against 0/C)")
 
 
 class _Monitor:
-    """Follows the solver log: time, step count, Courant number, failures."""
+    """Follows the solver log: time, step count, Courant number, and the failure criteria.
+
+    A run fails (``failure`` names the criterion, ``failure_t`` the simulated time) on:
+
+    - ``FOAM FATAL`` (the first line of OpenFOAM's explanation is quoted);
+    - NaN in any line, or a floating point exception (OpenFOAM's sigFpe trap);
+    - a Courant number above ``max(20 maxCo, 5)``: the solver is far off its time-step control;
+    - a time step below 1e-9 s;
+    - continuity errors growing: the ``sum local`` continuity error of a time step's final
+      pressure corrector above ``CONTINUITY_LIMIT`` and rising over the last
+      ``CONTINUITY_STEPS`` steps, or above ``CONTINUITY_HARD`` once. Healthy flume runs
+      (5-10 mm, 0-10 s) peak at 2.4e-6 after the final corrector (2e-4 after the first).
+    """
 
     TIME = re.compile(r"^Time = (\S+)")
     CO = re.compile(r"^Courant Number mean: \S+ max: (\S+)")
     DT = re.compile(r"^deltaT = (\S+)")
+    CONT = re.compile(r"^time step continuity errors : sum local = ([^,\s]+)")
+    CONTINUITY_LIMIT = 1e-3
+    CONTINUITY_STEPS = 3
+    CONTINUITY_HARD = 1e-1
 
     def __init__(self, max_co: float):
         self.t = self.dt = self.co = 0.0
         self.steps = 0
         self.failure = ""
+        self.failure_t: float | None = None
         self.blowup_co = max(20 * max_co, 5.0)
+        self.continuity: list[float] = []  # final-corrector error of each finished step
+        self._cont_step: float | None = None
+        self._fatal_detail = False
         self._rest = ""
 
     def feed(self, text: str) -> None:
@@ -159,22 +190,56 @@ class _Monitor:
         for line in lines:
             self._line(line.strip())
 
+    def _fail(self, reason: str) -> None:
+        if not self.failure:
+            self.failure, self.failure_t = reason, self.t
+
     def _line(self, line: str) -> None:
+        if self._fatal_detail and line:
+            self._fatal_detail = False
+            self.failure = f"{self.failure}: {line[:160]}"
         if "FOAM FATAL" in line:
-            self.failure = self.failure or "FOAM FATAL ERROR"
+            if not self.failure:
+                self._fail(line.lstrip("-> ").rstrip(": ") or "FOAM FATAL ERROR")
+                self._fatal_detail = True
+        elif "Floating point exception" in line or "sigFpe" in line:
+            self._fail(f"floating point exception ({line[:80]})")
         elif re.search(r"\bnan\b", line, re.IGNORECASE):
-            self.failure = self.failure or f"NaN in the solution ({line[:80]})"
+            self._fail(f"NaN in the solution ({line[:80]})")
         elif m := self.TIME.match(line):
+            self._end_step()
             self.t = float(m.group(1))
             self.steps += 1
         elif m := self.CO.match(line):
             self.co = float(m.group(1))
             if self.co > self.blowup_co:
-                self.failure = f"Courant number blew up ({self.co:.3g} > {self.blowup_co:g})"
+                self._fail(f"Courant number blew up (max Co = {self.co:.3g} > "
+                           f"{self.blowup_co:g})")
         elif m := self.DT.match(line):
             self.dt = float(m.group(1))
             if self.dt < 1e-9:
-                self.failure = f"time step collapsed (deltaT = {self.dt:.3g} s)"
+                self._fail(f"time step collapsed (deltaT = {self.dt:.3g} s)")
+        elif m := self.CONT.match(line):
+            self._cont_step = float(m.group(1))
+
+    def _end_step(self) -> None:
+        """A time step ended: judge the continuity error of its final corrector."""
+        if self._cont_step is None:
+            return
+        e, self._cont_step = self._cont_step, None
+        self.continuity.append(e)
+        last = self.continuity[-self.CONTINUITY_STEPS:]
+        rising = (len(last) == self.CONTINUITY_STEPS
+                  and all(b > a for a, b in zip(last, last[1:])))
+        if e > self.CONTINUITY_HARD or (e > self.CONTINUITY_LIMIT and rising):
+            self._fail(f"continuity errors growing (sum local = {e:.3g} after the final "
+                       f"corrector; limit {self.CONTINUITY_LIMIT:g} rising over "
+                       f"{self.CONTINUITY_STEPS} steps, or {self.CONTINUITY_HARD:g})")
+
+    def finish(self) -> None:
+        """The log ended: its last line and its last step count too."""
+        self.feed("\n")
+        self._end_step()
 
 
 def _raise_on_sigterm() -> Any:
@@ -245,11 +310,14 @@ def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start:
                 signal.signal(signal.SIGTERM, old_term)
             if progress:
                 stream.write("\n")
-    mon.feed("\n")  # the last line may lack its newline (a final FATAL line counts too)
+    mon.finish()  # the last line may lack its newline (a final FATAL line counts too)
     if mon.failure or proc.returncode != 0:
-        reason = mon.failure or f"exit status {proc.returncode}"
-        raise FoamError(f"interFoam failed at t = {mon.t:g} s: {reason}; last lines of "
-                        f"{log}:\n{_tail(log)}")
+        t = mon.failure_t if mon.failure_t is not None else mon.t
+        reason = mon.failure or f"the solver exited with status {proc.returncode}"
+        raise FoamError(f"interFoam failed at t = {t:g} s: {reason}", log)
+    if mon.t < t_end - max(2 * mon.dt, 1e-9 * t_end):
+        raise FoamError(f"interFoam stopped at t = {mon.t:g} s, before endTime = {t_end:g} s, "
+                        "without an error", log)
     return {"steps": mon.steps, "solver_wall_time_s": time.monotonic() - t0,
             "t_reached": mon.t}
 
@@ -291,6 +359,11 @@ def run(case_dir: str | Path, progress: bool = True, resume: bool = False,
     if start < t_end * (1 - 1e-9):
         info = run_solver(case_dir, ranks, t_end, float(p["max_co"]), start, progress, stream)
         steps = info["steps"]
+    written = time_dirs(case_dir, ranks)
+    if not written or max(written) < t_end * (1 - 1e-6):
+        raise FoamError(f"interFoam wrote no results at endTime = {t_end:g} s (latest written "
+                        f"time: {max(written) if written else 'none'})",
+                        case_dir / "log.interFoam")
     if ranks > 1:
         run_tool(case_dir, "reconstructPar", "-latestTime")
     return {"steps": steps, "wall_time_s": time.monotonic() - t0, "ranks": ranks,
