@@ -242,6 +242,20 @@ class _Monitor:
         self._end_step()
 
 
+def _die_with_parent() -> None:
+    """In the solver's child process: get SIGTERM when the runner dies, even by SIGKILL.
+
+    The solver runs in its own session (so that it can be stopped as a group); without this
+    it would outlive a killed runner and go on writing into a folder the next run reuses.
+    mpirun passes the SIGTERM on to its ranks. Linux only (prctl); elsewhere a no-op.
+    """
+    try:
+        import ctypes
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+
+
 def _raise_on_sigterm() -> Any:
     """Turn SIGTERM into KeyboardInterrupt (main thread only), so the solver is stopped too."""
     import threading
@@ -278,7 +292,8 @@ def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start:
         out.write(f"\n# mudflow-compare: {' '.join(cmd)} from t = {t_start}\n")
         out.flush()
         proc = subprocess.Popen(cmd, cwd=case_dir, env=foam_env(), stdout=out,
-                                stderr=subprocess.STDOUT, start_new_session=True)
+                                stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=_die_with_parent)
         old_term = _raise_on_sigterm()
         try:
             while True:

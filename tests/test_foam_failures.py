@@ -152,3 +152,42 @@ def test_the_command_line_reports_a_foam_failure_with_exit_3(tmp_path, monkeypat
     # the failed run stays aside for inspection; no result folder was made
     assert not (out / "slope20_h5" / "foam").exists()
     assert (out / "slope20_h5" / "foam.partial" / "case" / "foam_case.json").is_file()
+
+
+def test_the_solver_dies_with_a_killed_runner(tmp_path):
+    """A runner killed by SIGKILL (no cleanup runs) takes its solver with it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    bin_dir = tmp_path / "fakebin"
+    bin_dir.mkdir()
+    exe = bin_dir / "interFoam"
+    exe.write_text(f"#!/bin/sh\necho $$ > {tmp_path / 'pid'}\nexec sleep 60\n")
+    exe.chmod(0o755)
+    code = ("import os, sys\nfrom pathlib import Path\nfrom foam_cases import runner as R\n"
+            "env = {**os.environ, 'PATH': sys.argv[2] + ':' + os.environ['PATH']}\n"
+            "R.foam_env = lambda: env\n"
+            "R.run_solver(Path(sys.argv[1]), 1, 1.0, 0.5, 0.0, progress=False)\n")
+    root = Path(__file__).resolve().parent.parent
+    runner = subprocess.Popen([sys.executable, "-c", code, str(tmp_path), str(bin_dir)],
+                              cwd=root, env={**os.environ, "PYTHONPATH": str(root)})
+    pid_file = tmp_path / "pid"
+    deadline = time.monotonic() + 60
+    while not pid_file.exists() or not pid_file.read_text().strip():
+        assert time.monotonic() < deadline and runner.poll() is None
+        time.sleep(0.05)
+    solver = int(pid_file.read_text())
+    runner.send_signal(signal.SIGKILL)
+    runner.wait()
+    for _ in range(100):  # the kernel sends SIGTERM to the orphan at once
+        try:
+            state = Path(f"/proc/{solver}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except FileNotFoundError:
+            break
+        if state == "Z":  # dead, not yet reaped by whoever adopted it
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(solver, signal.SIGKILL)
+        pytest.fail("the solver outlived its killed runner")

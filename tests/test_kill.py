@@ -91,22 +91,23 @@ def test_runs_killed_at_random_moments_never_mix_results(tmp_path):
         assert meta["case_hash"] == new_hash != old_hash, (seed, k)
         outcomes.append(("new", sig.name, round(delay, 2), rc))
         old = got  # the next --force replaces this one
-    # a SIGTERM while the run is under way: it checkpoints, and --resume finishes it
+    # a SIGTERM while the steps run (the first snapshot, at t = 0, is written in the time
+    # loop): the run checkpoints, leaves the result alone, and --resume finishes it
+    longer = ["--t-end", "0.1", "--set", "run.snapshot_interval=0.01"]
     partial = res.with_name("sph.partial")
-    for attempt in range(3):
-        shutil.rmtree(partial, ignore_errors=True)  # a killed run's: wait for a fresh one
-        p = _start(out, "--t-end", "0.03", "--force")
-        while not partial.exists() and p.poll() is None:
-            time.sleep(0.02)
-        time.sleep(0.4)  # inside the run: numba's cache load alone takes longer than this
-        p.send_signal(signal.SIGTERM)
-        rc = p.wait(timeout=300)
-        if (partial / "checkpoint.pkl").exists():
-            break
-    assert rc in (130, -signal.SIGINT) and (partial / "checkpoint.pkl").exists(), (seed, rc)
-    assert _files(res) == old  # the interrupted run has not touched the result
-    p = _start(out, "--t-end", "0.03", "--resume")
+    first = partial / "snapshots" / "particles_00000.vtu"
+    shutil.rmtree(partial, ignore_errors=True)  # a killed run's: wait for the new one's
+    p = _start(out, *longer, "--force")
+    while not first.exists() and p.poll() is None:
+        time.sleep(0.01)
+    p.send_signal(signal.SIGTERM)
+    rc = p.wait(timeout=300)
+    err = p.stderr.read()
+    assert rc in (130, -signal.SIGINT) and "compare: interrupted" in err, (seed, rc, err)
+    assert (partial / "checkpoint.pkl").exists() and _files(res) == old
+    p = _start(out, *longer, "--resume")
     assert p.wait(timeout=300) == 0, p.stderr.read()
     meta = _complete(res)
-    assert meta["case_hash"] != old_hash and not partial.exists()
+    assert meta["case_hash"] not in (old_hash, new_hash) and not partial.exists()
+    assert meta["t_end"] == pytest.approx(0.1)
     print(f"seed {seed}, whole run {whole:.1f} s, outcomes {outcomes}")
