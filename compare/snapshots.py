@@ -122,7 +122,8 @@ def _vof_at(foam_dir: Path | None, t: float) -> tuple[dict[str, np.ndarray] | No
             if abs(float(z["time"]) - t) <= VOF_TOL:
                 return {k: z[k] for k in z.files}, "VOF alpha = 0.5 (orange line)"
     if (foam_dir / "case").is_dir():
-        return None, f"no VOF field written at {t:.3g} s (foam.write_interval)"
+        return None, (f"no VOF field written at {t:.3g} s (foam.write_interval): front "
+                      "(dashed) and sensor depths")
     return None, "VOF fields not stored with the baseline: front (dashed) and sensor depths"
 
 

@@ -9,7 +9,8 @@ from foam_cases import FlumeParams, write_case
 from foam_cases.reader import alpha_at, final_alpha, write_times
 
 pytestmark = pytest.mark.foam
-HEADER = "FoamFile\n{{\n    version 2.0;\n    format ascii;\n    class {cls};\n    object {obj};\n}}\n"
+HEADER = ("FoamFile\n{{\n    version 2.0;\n    format ascii;\n    class {cls};\n"
+          "    object {obj};\n}}\n")
 
 
 def _field(path, cls, obj, values, vector=False):
