@@ -207,12 +207,17 @@ def swap_in(new: Path, target: Path) -> None:
 def find_partial(target: Path, marker: str) -> Path | None:
     """The folder an interrupted run of ``target`` can resume from (nothing is written).
 
-    Its work folder when it holds ``marker`` (e.g. ``checkpoint.pkl``); else ``target``
-    itself when it does (a run interrupted before results were staged); else None.
+    Its work folder when it holds ``marker`` (e.g. ``checkpoint.pkl``) and no ``run.json``;
+    else ``target`` itself when it holds ``marker`` (a run interrupted before results were
+    staged, or a finished OpenFOAM run to extend); else None. A work folder with a
+    ``run.json`` is not resumed: it is a finished run that a kill kept from being swapped
+    in, or, after the swap, the old result (the two cannot be told apart; both are dropped).
     """
-    for d in (partial_of(target), Path(target)):
-        if (d / marker).exists():
-            return d
+    work = partial_of(target)
+    if (work / marker).exists() and not (work / "run.json").exists():
+        return work
+    if (Path(target) / marker).exists():
+        return Path(target)
     return None
 
 
@@ -238,16 +243,17 @@ def writing(target: Path, resume_marker: str | None = None) -> Iterator[Path]:
     """
     target = Path(target)
     work = partial_of(target)
+    staging = work.with_name(f".{work.name}.copy")
     with locked(target):
         recover(target)
+        shutil.rmtree(staging, ignore_errors=True)  # a copy a killed writer left unfinished
         found = find_partial(target, resume_marker) if resume_marker else None
-        if found is None or found == Path(target) and work.exists():
+        if found is None or found == target and work.exists():
             shutil.rmtree(work, ignore_errors=True)
         if found == target:
             if (target / "run.json").exists():
-                staging = work.with_name(f".{work.name}.copy")
-                shutil.rmtree(staging, ignore_errors=True)
                 shutil.copytree(target, staging, symlinks=True)
+                (staging / "run.json").unlink()  # unfinished until its own run.json is written
                 os.rename(staging, work)
             else:
                 os.rename(target, work)

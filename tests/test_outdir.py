@@ -210,3 +210,34 @@ def test_baseline_store_killed_at_any_write_leaves_the_old_or_the_new(tmp_path, 
     for snap in sorted((tmp_path / "snaps").iterdir()):
         recover(snap / "sph")
         assert _files(snap / "sph") in (old, new), snap.name
+
+
+def test_resume_takes_an_interrupted_work_folder_never_a_finished_one(tmp_path):
+    marker = outdir.RESUME_MARKERS["foam"]
+    dest, work = tmp_path / "foam", partial_of(tmp_path / "foam")
+    (work / "case").mkdir(parents=True)
+    (work / marker).write_text("{}")
+    assert outdir.find_partial(dest, marker) == work
+    # a finished run a kill kept from its swap, or the old result after one: not resumed
+    (work / "run.json").write_text("{}")
+    assert outdir.find_partial(dest, marker) is None
+
+
+def test_extending_a_finished_run_keeps_it_until_the_longer_one_is_done(tmp_path):
+    marker = outdir.RESUME_MARKERS["foam"]
+    dest = tmp_path / "foam"
+    (dest / "case").mkdir(parents=True)
+    (dest / marker).write_text("{}")
+    (dest / "run.json").write_text("old")
+    before = _files(dest)
+    with pytest.raises(KeyboardInterrupt):
+        with writing(dest, marker) as w:
+            assert w == partial_of(dest) and (w / marker).exists()
+            assert not (w / "run.json").exists()  # a copy, unfinished until its own run.json
+            (w / "case" / "0.5").write_text("more")
+            raise KeyboardInterrupt
+    assert _files(dest) == before
+    with writing(dest, marker) as w:  # the interrupted extension is what --resume continues
+        assert (w / "case" / "0.5").read_text() == "more"
+        (w / "run.json").write_text("new")
+    assert _files(dest)["run.json"] == b"new" and "case/0.5" in _files(dest)
