@@ -202,7 +202,8 @@ class _Monitor:
             if not self.failure:
                 self._fail(line.lstrip("-> ").rstrip(": ") or "FOAM FATAL ERROR")
                 self._fatal_detail = True
-        elif "Floating point exception" in line or "sigFpe" in line:
+        elif "sigFpe::sigHandler" in line:  # the stack trace of OpenFOAM's FPE trap (the
+            # header's "trapFpe: Floating point exception trapping enabled" is not one)
             self._fail(f"floating point exception ({line[:80]})")
         elif re.search(r"\bnan\b", line, re.IGNORECASE):
             self._fail(f"NaN in the solution ({line[:80]})")

@@ -36,6 +36,11 @@ def _step(t: float, co: float = 0.4, cont: tuple[float, ...] = (1e-5, 1e-6, 1e-7
 
 def test_a_healthy_log_is_not_a_failure():
     m = _Monitor(max_co=0.5)
+    m.feed("trapFpe: Floating point exception trapping enabled (FOAM_SIGFPE).\n"
+           "fileModificationChecking : Monitoring run-time modified files using timeStampMaster"
+           "\nDICPCG:  Solving for pcorr, Initial residual = 0, Final residual = 0, No "
+           "Iterations 0\ntime step continuity errors : sum local = 0, global = 0, "
+           "cumulative = 0\nCourant Number mean: 0 max: 0\n\nStarting time loop\n\n")
     for k in range(1, 50):
         m.feed(_step(k * 1e-3, co=0.5, cont=(2e-4, 1e-5, 2.4e-6)))  # the worst seen in runs
     m.finish()
