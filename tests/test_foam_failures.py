@@ -6,6 +6,7 @@ A real failing interFoam run (FOAM FATAL from a missing scheme) is in tests/test
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,7 @@ from compare.cli import EXIT_RUN_FAILED, main
 from foam_cases import FlumeParams, write_case
 from foam_cases import runner as R
 from foam_cases.runner import FoamError, _Monitor
+from foam_util import needs_foam
 
 
 def _step(t: float, co: float = 0.4, cont: tuple[float, ...] = (1e-5, 1e-6, 1e-7),
@@ -196,3 +198,28 @@ def test_the_solver_dies_with_a_killed_runner(tmp_path):
     else:
         os.kill(solver, signal.SIGKILL)
         pytest.fail("the solver outlived its killed runner")
+
+
+@pytest.mark.foam
+@needs_foam
+def test_a_real_fatal_error_through_the_command_line(tmp_path, monkeypatch, capsys):
+    """interFoam itself fails (a scheme removed from the written case): exit 3, one line
+    naming FOAM FATAL and the time, the log's last lines, no result folder."""
+    from foamlib import FoamFile
+
+    def broken_case(p, dest):
+        meta = write_case(p, dest)
+        del FoamFile(Path(dest) / "system" / "fvSchemes")["divSchemes"]["div(rhoPhi,U)"]
+        return meta
+
+    monkeypatch.setattr(foam_adapter, "write_case", broken_case)
+    out = tmp_path / "runs"
+    rc = main(["run", "--case", "slope20_h5", "--code", "foam", "--dx", "0.025", "--t-end",
+               "0.05", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.splitlines()
+    assert rc == 3, err
+    m = re.match(r"compare: run failed: foam run of slope20_h5: interFoam failed at "
+                 r"t = (\S+) s: FOAM FATAL IO ERROR: .*div\(rhoPhi,U\)", err[0])
+    assert m and 0 < float(m.group(1)) < 0.005, err[0]  # in the first time step
+    assert err[1].startswith("last lines of ") and err[1].endswith("log.interFoam:")
+    assert not (out / "slope20_h5" / "foam").exists()
