@@ -1,5 +1,5 @@
 """Command line: ``compare cases``, ``compare run``, ``compare report``, ``compare baseline
-update``, ``compare regress``, ``compare sweep``.
+update``, ``compare regress``, ``compare sweep``, ``compare stress``.
 
 ``compare run`` without ``--code`` is the comparison: SPH runs, the VOF side comes from the
 stored baseline when it matches the case (else, or with ``--fresh``, OpenFOAM runs; without
@@ -95,6 +95,19 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--scheduler", help="address of an existing dask scheduler")
     w.add_argument("--workers", type=int, help="local workers (default: one per core)")
     w.add_argument("--quiet", action="store_true", help="no progress lines")
+
+    s = sub.add_parser("stress", help="numerical choices one at a time: stability map and "
+                       "sensitivity (compare.stress)")
+    s.add_argument("--case", default=DEFAULT_CASE, help=f"named case (default {DEFAULT_CASE})")
+    s.add_argument("--quick", action="store_true", help="dx = 1 cm, 1 s of flow, fewer values")
+    s.add_argument("--code", choices=CODES, default="sph", help="sph (default) or foam")
+    s.add_argument("--grid", action="append", default=[], metavar="FACTOR=V1,V2",
+                   help="run only these factors, with these values (repeatable)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a case key of every run")
+    s.add_argument("--out", type=Path, help="output folder (default runs/<case>/stress)")
+    s.add_argument("--workers", type=int, help="local dask workers (default: one per core)")
+    s.add_argument("--quiet", action="store_true", help="no progress lines")
 
     g = sub.add_parser("regress", help="rerun SPH baselines and compare (exit 1 on regression)")
     g.add_argument("--case", action="append", default=[], help="named case (repeatable; "
@@ -286,6 +299,24 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def cmd_stress(args: argparse.Namespace) -> int:
+    from . import stress
+    if args.workers is not None and args.workers < 1:
+        raise UsageError("--workers must be at least 1")
+    grid = stress.parse_grid(args.grid, args.code)
+    base = overrides_of(args)
+    stress.plan(args.case, args.code, args.quick, grid, base)  # every variant validates
+    out = args.out if args.out is not None else Path("runs") / _safe_name(args.case) / "stress"
+    _check_writable(out)
+    if args.code == "foam":
+        _runner("foam")
+    cmd = "compare " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["stress"] else ""
+    md = stress.run_stress(args.case, args.code, args.quick, out, grid or None, base,
+                           args.workers, progress=not args.quiet, command=cmd)
+    print(f"stress: {md} and {md.with_suffix('.csv')}")
+    return 1 if "| error: " in md.read_text() else 0
+
+
 def _runner(code: str):
     if code == "sph":
         from .sph_adapter import run_case
@@ -312,6 +343,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_regress(args)
         if args.command == "sweep":
             return cmd_sweep(args)
+        if args.command == "stress":
+            return cmd_stress(args)
         return cmd_run(args)
     except (CaseError, UsageError) as e:
         msg = " ".join(str(e).split())  # one line, whatever user text the message quotes

@@ -1,13 +1,17 @@
 """From a flume case to an SPH scene and its probes, and from the run to series + metadata.
 
 Writes ``<out>/series.csv``, ``<out>/run.json``, particle snapshots ``<out>/snapshots/*.vtu``
-indexed by ``<out>/snapshots.pvd``, and ``<out>/final.vtu``.
+indexed by ``<out>/snapshots.pvd``, and ``<out>/final.vtu``. A run that blows up (``sph.health``)
+writes instead ``checkpoint.pkl``, the last state ``blowup.vtu`` and ``failure.json`` (step,
+time, criterion, particle, message) in its work folder, then raises ``RunFailed`` (the CLI's
+exit status 3) from the ``SimulationError`` (``__cause__``, with its ``failure``).
 """
 from __future__ import annotations
 
 import pickle
 import platform
 import signal
+import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -20,11 +24,12 @@ from sph.geometry import Domain, Rect
 from sph.probes import FrontProbe, Probe, SectionProbe, WindowProbe
 from sph.rheology import Rheology
 from sph.scene import Numerics, Scene, block_of_particles, hydrostatic_density
-from sph.solver import Solver, run
+from sph.solver import SimulationError, Solver, run
 from sph.vtk import SnapshotWriter, write_vtu
 
 from . import outdir
 from .case import PHYSICAL_SECTIONS, Case, CaseError
+from .failure import RunFailed
 from .series import Series, atomic_write_bytes, write_csv, write_json
 
 FRONT_BAND = 0.02  # m: the front is taken within 2 cm of the bed (DESIGN.md)
@@ -112,6 +117,25 @@ def _save_checkpoint(out: Path, case: Case, solver: Solver, writer: SnapshotWrit
          "snapshots": writer.entries if writer else []}))
 
 
+FAILURE_FILES = ("failure.json", "blowup.vtu")
+
+
+def _save_failure(out: Path, case: Case, solver: Solver, writer: SnapshotWriter | None,
+                  err: SimulationError) -> None:
+    """Checkpoint, last state and ``failure.json`` of a run that blew up, for inspection."""
+    _save_checkpoint(out, case, solver, writer)
+    num, rho0 = solver.scene.numerics, solver.scene.density
+    p = num.background_pressure + num.sound_speed ** 2 * (solver.rho - rho0)
+    write_vtu(out / "blowup.vtu", solver.x, solver.y, solver.u, solver.v, solver.rho, p,
+              solver.mu)
+    if writer:
+        writer.close()
+    failure = getattr(err, "failure", None)
+    doc = failure.as_dict() if failure is not None else {
+        "step": solver.steps, "t": solver.t, "criterion": "other", "message": str(err)}
+    write_json(out / "failure.json", {**doc, "case": case.name, "case_hash": case.hash()})
+
+
 @contextmanager
 def _sigterm_as_interrupt():
     """SIGTERM interrupts like Ctrl-C, so the run checkpoints before it exits."""
@@ -157,11 +181,19 @@ def _run(case: Case, out: Path, progress: bool, resume: bool) -> dict[str, Any]:
                      state.p[: state.nf], solver.mu)
 
     t0 = time.time()
+    solver = solver or Solver(scene, probes, case.sph.threads)
     with _sigterm_as_interrupt():
-        res = run(scene, probes, threads=case.sph.threads, progress=progress,
-                  snapshot=snap if writer else None,
-                  snapshot_interval=case.run.snapshot_interval, solver=solver,
-                  checkpoint=lambda s: _save_checkpoint(out, case, s, writer))
+        try:
+            res = run(scene, probes, threads=case.sph.threads, progress=progress,
+                      snapshot=snap if writer else None,
+                      snapshot_interval=case.run.snapshot_interval, solver=solver,
+                      checkpoint=lambda s: _save_checkpoint(out, case, s, writer))
+        except SimulationError as e:
+            if progress:
+                print(file=sys.stderr)  # end the progress line
+            _save_failure(out, case, solver, writer, e)
+            raise RunFailed(f"sph: {e}", f"checkpoint.pkl, blowup.vtu (the last state) and "
+                            f"failure.json in {out}") from e
     write_vtu(out / "final.vtu", res.x, res.y, res.u, res.v, res.rho, res.p, res.mu)
     if writer:
         writer.close()
@@ -201,4 +233,6 @@ def _run(case: Case, out: Path, progress: bool, resume: bool) -> dict[str, Any]:
     }
     write_json(out / "run.json", meta)
     _checkpoint_path(out).unlink(missing_ok=True)
+    for name in FAILURE_FILES:  # of an earlier attempt that blew up
+        (out / name).unlink(missing_ok=True)
     return meta
