@@ -1,5 +1,6 @@
 """Command line: ``compare cases``, ``compare run``, ``compare report``, ``compare baseline
-update``, ``compare regress``, ``compare sweep``, ``compare stress``.
+update``, ``compare regress``, ``compare sweep``, ``compare stress``, ``compare bench``
+(``compare.bench``).
 
 ``compare run`` without ``--code`` is the comparison: SPH runs, the VOF side comes from the
 stored baseline when it matches the case (else, or with ``--fresh``, OpenFOAM runs; without
@@ -114,6 +115,18 @@ def build_parser() -> argparse.ArgumentParser:
                    "default: every case with an SPH baseline)")
     g.add_argument("--work", type=Path, help="folder for the reruns (default: a temporary one)")
     g.add_argument("--quiet", action="store_true", help="no progress line")
+    bench = sub.add_parser("bench", help="SPH throughput, PySPH side by side, run time vs "
+                           "error: BENCHMARKS.md + CSV")
+    bench.add_argument("--quick", action="store_true", help="fewer repeats, short runs, no "
+                       "10 s time to solution")
+    bench.add_argument("--out", type=Path, help="output folder (default: the repo root)")
+    bench.add_argument("--parts", help="comma-separated: cost,pysph,solution,error")
+    bench.add_argument("--sizes", help="fluid particle counts of the cost part, comma-separated")
+    bench.add_argument("--threads", help="thread counts, comma-separated (default 1,2)")
+    bench.add_argument("--repeats", type=int, help="timed repeats per measurement")
+    bench.add_argument("--vof-run", action="append", default=[], type=Path,
+                       help="a VOF run folder of another mesh for the error part (repeatable)")
+    bench.add_argument("--pysph-python", help="python of the PySPH virtual environment")
     return p
 
 
@@ -345,6 +358,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_sweep(args)
         if args.command == "stress":
             return cmd_stress(args)
+        if args.command == "bench":
+            from .bench import cmd_bench
+            return cmd_bench(args)
         return cmd_run(args)
     except (CaseError, UsageError) as e:
         msg = " ".join(str(e).split())  # one line, whatever user text the message quotes

@@ -1,0 +1,272 @@
+"""``compare bench``: SPH throughput, PySPH side by side, time to solution, run time vs error.
+
+Every measurement runs in its own child process (``python -m compare.bench_sph`` for ours,
+``benchmarks/pysph_dam_break.py`` under PySPH's own interpreter), one after the other, so that
+peak memory is the child's own and no two measurements share the two cores. Numba kernels are
+loaded from a warm cache: a warm-up child of each scheme runs first, and each child takes a few
+untimed steps before its timed blocks (``compare.bench_sph``). The results go to
+``BENCHMARKS.md`` in ``--out`` and ``benchmarks/benchmarks.csv`` (tidy: one row per measured
+quantity) beside a log-log plot of run time against error (``benchmarks/bench_error.png``).
+
+Parts (``--parts``): ``cost`` (ns per particle-step of ``slope20_h5``, 1 and 2 threads,
+explicit and implicit viscosity, peak RSS), ``pysph`` (PySPH's ``dam_break_2d`` WCSPH against
+our ``dambreak_water`` on PySPH's tank), ``solution`` (``slope20_h5`` for 10 s at dx = 6 mm;
+not in ``--quick``) and ``error`` (run time against error, ``compare.bench_error``).
+"""
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+RESERVOIR_AREA = 0.45 * 0.3  # m^2, slope20_h5: N ~ RESERVOIR_AREA / dx^2
+SIZES = (2500, 10000, 40000, 160000)
+SCHEMES = ("explicit", "implicit")
+THREADS = (1, 2)
+PARTS = ("cost", "pysph", "solution", "error")
+MAX_BLOCK_STEPS = 250  # a timed block is at most this many steps (tiny scenes)
+PYSPH_PYTHON = os.environ.get("COMPARE_PYSPH_PYTHON", "/work/venvs/pysph/bin/python")
+PYSPH_DRIVER = Path(__file__).resolve().parents[1] / "benchmarks" / "pysph_dam_break.py"
+
+
+@dataclass
+class Plan:
+    """What one ``compare bench`` invocation measures (``--quick`` shrinks it)."""
+
+    quick: bool = False
+    sizes: tuple[int, ...] = SIZES
+    threads: tuple[int, ...] = THREADS
+    schemes: tuple[str, ...] = SCHEMES
+    parts: tuple[str, ...] = PARTS
+    repeats: int = 5
+    pset: float = 1.0e6            # particle-steps per timed block (sets steps per block)
+    pysph_python: str = PYSPH_PYTHON
+    pysph_dx: tuple[float, ...] = (0.03, 0.02)
+    pysph_tf: float = 0.5
+    error_t_end: float = 1.0       # s, slope20_h5 run time vs error
+    vof_runs: tuple[Path, ...] = ()
+    log: list[str] = field(default_factory=list)
+
+    @classmethod
+    def make(cls, quick: bool, **kw: Any) -> "Plan":
+        base = cls(quick=quick)
+        if quick:
+            base.repeats, base.pset, base.pysph_dx, base.pysph_tf = 3, 4.0e5, (0.03,), 0.2
+            base.error_t_end = 0.5
+            base.parts = tuple(p for p in PARTS if p != "solution")
+        for k, v in kw.items():
+            if v is not None:
+                setattr(base, k, v)
+        return base
+
+
+def say(plan: Plan, line: str) -> None:
+    """Progress on stderr, kept for the notes of BENCHMARKS.md."""
+    plan.log.append(line)
+    print(f"bench: {line}", file=sys.stderr, flush=True)
+
+
+def run_child(cmd: list[str], env: dict[str, str] | None = None, timeout: float = 7200.0
+              ) -> dict[str, Any]:
+    """Run ``cmd``, wait for it with ``os.wait4`` (its own rusage: peak RSS of that child
+    alone) and parse the last line of its stdout as JSON.
+
+    Returns ``{"ok", "result", "rss_kb", "wall_s", "error"}``.
+    """
+    full_env = dict(os.environ)
+    full_env.update(env or {})
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=full_env)
+        timer = threading.Timer(timeout, proc.kill)
+        timer.start()
+        try:
+            _, status, usage = os.wait4(proc.pid, 0)
+        finally:
+            timer.cancel()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        wall = time.perf_counter() - t0
+        out.seek(0)
+        err.seek(0)
+        text, etext = out.read().decode(errors="replace"), err.read().decode(errors="replace")
+    lines = [ln for ln in text.splitlines() if ln.strip().startswith("{")]
+    result, error = None, ""
+    if proc.returncode == 0 and lines:
+        try:
+            result = json.loads(lines[-1])
+        except json.JSONDecodeError as e:
+            error = f"unreadable output: {e}"
+    else:
+        tail = " | ".join(etext.strip().splitlines()[-2:])
+        error = f"exit {proc.returncode}: {tail}"
+    return {"ok": result is not None, "result": result, "rss_kb": int(usage.ru_maxrss),
+            "wall_s": wall, "error": error}
+
+
+def sph_child(spec: dict[str, Any], timeout: float = 7200.0) -> dict[str, Any]:
+    """One ``compare.bench_sph`` measurement in a fresh interpreter."""
+    return run_child([sys.executable, "-m", "compare.bench_sph", json.dumps(spec)],
+                     timeout=timeout)
+
+
+def stats(values: list[float]) -> dict[str, float]:
+    """Median, min, max and count of a list (NaN-free)."""
+    if not values:
+        return {"median": float("nan"), "min": float("nan"), "max": float("nan"), "n": 0}
+    return {"median": statistics.median(values), "min": min(values), "max": max(values),
+            "n": len(values)}
+
+
+def dx_for(n_fluid: int) -> float:
+    """Particle spacing giving about ``n_fluid`` particles in the slope20_h5 reservoir."""
+    return (RESERVOIR_AREA / n_fluid) ** 0.5
+
+
+def warm_up(plan: Plan, case: str, overrides: dict[str, Any]) -> None:
+    """A short child run so that the kernels of this set of switches sit in numba's cache."""
+    spec = {"case": case, "overrides": overrides, "threads": 1, "warm_steps": 2, "steps": 1,
+            "repeats": 1}
+    r = sph_child(spec)
+    say(plan, f"warm-up {case} {overrides}: {r['wall_s']:.1f} s"
+        + ("" if r["ok"] else f" FAILED {r['error']}"))
+
+
+def block_rates(blocks: list[dict[str, Any]]) -> dict[str, list[float]]:
+    """ns per particle-step (all, fluid), particles and solver iterations per step of each block."""
+    return {
+        "ns_per_particle_step": [1e9 * b["wall_s"] / b["particle_steps"] for b in blocks],
+        "ns_per_fluid_particle_step": [1e9 * b["wall_s"] / b["fluid_particle_steps"]
+                                       for b in blocks],
+        "particles_per_step": [b["particle_steps"] / b["steps"] for b in blocks],
+        "solver_iterations_per_step": [b["solver_iterations"] / b["steps"] for b in blocks],
+        "steps_per_block": [float(b["steps"]) for b in blocks],
+    }
+
+
+def bench_cost(plan: Plan) -> list[dict[str, Any]]:
+    """SPH cost per particle-step of slope20_h5 at each size, thread count and scheme."""
+    rows = []
+    for scheme in plan.schemes:
+        warm_up(plan, "slope20_h5", {"sph.dx": dx_for(min(plan.sizes)),
+                                     "sph.viscous_scheme": scheme})
+    for n in plan.sizes:
+        for scheme in plan.schemes:
+            for th in plan.threads:
+                steps = min(MAX_BLOCK_STEPS, max(3, round(plan.pset / (1.1 * n))))
+                spec = {"case": "slope20_h5", "threads": th, "repeats": plan.repeats,
+                        "overrides": {"sph.dx": dx_for(n), "sph.viscous_scheme": scheme,
+                                      "sph.threads": th},
+                        "warm_steps": max(2, steps // 4), "steps": steps}
+                r = sph_child(spec)
+                row = {"n_target": n, "scheme": scheme, "threads": th,
+                       "dx": spec["overrides"]["sph.dx"], "ok": r["ok"], "error": r["error"],
+                       "rss_mb": r["rss_kb"] / 1024}
+                if r["ok"]:
+                    res = r["result"]
+                    row.update({"fluid_particles": res["fluid_particles"],
+                                "warm_s": res["warm_s"], "dt": res["dt_last"],
+                                **{k: stats(v) for k, v in block_rates(res["blocks"]).items()}})
+                    say(plan, f"cost N={res['fluid_particles']} {scheme} {th} thr: "
+                        f"{row['ns_per_particle_step']['median']:.0f} ns/particle-step, "
+                        f"{row['rss_mb']:.0f} MB")
+                else:
+                    say(plan, f"cost N~{n} {scheme} {th} thr FAILED: {r['error']}")
+                rows.append(row)
+    return rows
+
+
+def bench_solution(plan: Plan, work: Path) -> dict[str, Any]:
+    """slope20_h5 for 10 s at dx = 6 mm (implicit viscosity, all threads) and the VOF
+    baseline's recorded wall time."""
+    from .bench_error import slope_errors, vof_baseline_meta
+    out: dict[str, Any] = {"vof": vof_baseline_meta()}
+    if "solution" not in plan.parts:
+        out["sph"] = None
+        return out
+    over = {"sph.viscous_scheme": "implicit", "run.snapshot_interval": 0.0}
+    warm_up(plan, "slope20_h5", over)
+    spec = {"mode": "run", "case": "slope20_h5", "threads": max(plan.threads),
+            "overrides": over, "out": str(work / "solution_slope20_h5")}
+    r = sph_child(spec, timeout=4 * 3600)
+    out["sph"] = r["result"] if r["ok"] else {"error": r["error"]}
+    if r["ok"]:
+        out["sph"]["rss_mb"] = r["rss_kb"] / 1024
+        out["sph"]["errors"] = slope_errors(work / "solution_slope20_h5", "slope20_h5")
+    say(plan, f"solution slope20_h5 10 s: {r['result']['wall_time_s']:.0f} s" if r["ok"]
+        else f"solution FAILED: {r['error']}")
+    return out
+
+
+def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
+    """Run the parts of ``plan`` and write BENCHMARKS.md, benchmarks.csv and the plot."""
+    from . import bench_error, bench_pysph, bench_report
+    started = time.time()
+    load_before = os.getloadavg()
+    results: dict[str, Any] = {"plan": plan, "started": started, "load_before": load_before}
+    with tempfile.TemporaryDirectory(prefix="bench-") as tmp:
+        work = Path(tmp)
+        if "cost" in plan.parts:
+            results["cost"] = bench_cost(plan)
+        if "solution" in plan.parts or "error" in plan.parts:
+            results["solution"] = bench_solution(plan, work)
+        if "error" in plan.parts:
+            results["error"] = bench_error.bench_error(plan, work)
+        if "pysph" in plan.parts:
+            results["pysph"] = bench_pysph.bench_pysph(plan, work)
+    results["load_after"] = os.getloadavg()
+    results["wall_s"] = time.time() - started
+    return bench_report.write(results, out)
+
+
+def _ints(text: str | None, what: str) -> tuple[int, ...] | None:
+    from .cli import UsageError
+    if text is None:
+        return None
+    try:
+        vals = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise UsageError(f"--{what} expects comma-separated integers, got {text!r}") from None
+    if not vals or min(vals) < 1:
+        raise UsageError(f"--{what} expects positive integers, got {text!r}")
+    return vals
+
+
+def default_out() -> Path:
+    """The repo root when run from a checkout (pyproject.toml beside ``compare/``), else '.'."""
+    root = Path(__file__).resolve().parents[1]
+    return root if (root / "pyproject.toml").is_file() else Path(".")
+
+
+def cmd_bench(args: Any) -> int:
+    """``compare bench``: validate the options (exit 2 on a bad one), run, write."""
+    from .cli import UsageError, _check_writable
+    parts = None
+    if args.parts is not None:
+        parts = tuple(p.strip() for p in args.parts.split(",") if p.strip())
+        bad = [p for p in parts if p not in PARTS]
+        if bad or not parts:
+            raise UsageError(f"--parts expects some of {','.join(PARTS)}, got {args.parts!r}")
+    threads = _ints(args.threads, "threads")
+    if threads and max(threads) > (os.cpu_count() or 1):
+        raise UsageError(f"--threads: this machine has {os.cpu_count()} cores")
+    if args.repeats is not None and args.repeats < 1:
+        raise UsageError("--repeats must be at least 1")
+    for d in args.vof_run:
+        if not ((d / "run.json").is_file() and (d / "series.csv").is_file()):
+            raise UsageError(f"--vof-run {d}: not a run folder (run.json, series.csv)")
+    out = args.out if args.out is not None else default_out()
+    _check_writable(out)
+    plan = Plan.make(args.quick, sizes=_ints(args.sizes, "sizes"), threads=threads,
+                     parts=parts, repeats=args.repeats, vof_runs=tuple(args.vof_run) or None,
+                     pysph_python=args.pysph_python)
+    written = run_bench(plan, out)
+    print(f"bench: {written['markdown']}, {written['csv']}", file=sys.stderr)
+    return 0

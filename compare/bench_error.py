@@ -1,0 +1,138 @@
+"""Run time against error for ``compare bench``.
+
+- ``dambreak_water``: SPH at 3-4 spacings against Martin & Moyce (1952)
+  (:func:`compare.experiments.martin_moyce_errors`: front RMS raw and after the best offset,
+  column height RMS).
+- ``slope20_h5``: SPH (implicit viscosity) at 3 spacings for a short ``t_end`` against the
+  stored VOF reference (5 mm) over the common time (:func:`compare.metrics.compare`): front
+  relative L2, depth RMS over the reference peak at X1-X3, filtered (5 ms) peak window
+  pressure and force, relative.
+- VOF meshes given with ``--vof-run`` (``compare/foam_convergence.py`` runs), cut to the same
+  ``t_end`` and compared with the same reference.
+
+Cost is the run's wall time (``run.json``: the step and probe loop, kernels from a warm
+cache) over its simulated time: wall seconds per simulated second.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import baseline, cases
+from .experiments import martin_moyce_errors
+from .metrics import compare, load_tolerances
+from .series import Series, read_csv, read_json
+
+MM_DIVISIONS = {True: (16, 20, 25), False: (16, 25, 35, 50)}  # dx = a / n, quick / full
+SLOPE_DX = {True: (0.01, 0.009, 0.008), False: (0.01, 0.008, 0.006)}  # m (<= the 1 cm obstacle)
+SLOPE_METRICS = {  # label -> metric name in compare.metrics (the relative diff is taken)
+    "front_l2": "front.rel_l2",
+    "depth_rms_X1": "depth.rms@X1",
+    "depth_rms_X2": "depth.rms@X2",
+    "depth_rms_X3": "depth.rms@X3",
+    "pressure_peak_5ms": "pressure.peak_filtered",
+    "force_peak_5ms": "force.peak_filtered",
+}
+
+
+def vof_baseline_meta(name: str = "slope20_h5") -> dict[str, Any]:
+    """Wall time, ranks, steps, cells and t_end recorded in the stored VOF baseline."""
+    meta = read_json(baseline.folder(name, "foam") / "run.json")
+    return {k: meta.get(k) for k in ("wall_time_s", "ranks", "steps", "cells", "t_end", "dx",
+                                     "openfoam_version")}
+
+
+def _clip(s: Series, t_max: float) -> Series:
+    keep = s.time <= t_max + 1e-9
+    return Series(s.time[keep], s.quantity[keep], s.probe[keep], s.value[keep])
+
+
+def errors_against_vof(run: Series, name: str, t_end: float) -> dict[str, float | None]:
+    """The SLOPE_METRICS of ``run`` against the stored VOF reference over [0, t_end]."""
+    ref_dir = baseline.folder(name, "foam")
+    ref = _clip(read_csv(ref_dir / "series.csv"), t_end)
+    case = cases.get(name, {"run.t_end": t_end})
+    by = compare(_clip(run, t_end), ref, case, load_tolerances("cross")).by_name()
+    out: dict[str, float | None] = {}
+    for label, metric in SLOPE_METRICS.items():
+        m = by.get(metric)
+        out[label] = None if m is None or m.diff is None else float(m.diff)
+    return out
+
+
+def slope_errors(run_dir: Path, name: str = "slope20_h5") -> dict[str, float | None]:
+    """Errors of a finished SPH run folder against the VOF reference over its own t_end."""
+    meta = read_json(Path(run_dir) / "run.json")
+    return errors_against_vof(read_csv(Path(run_dir) / "series.csv"), name, float(meta["t_end"]))
+
+
+def _sph_runs(plan: Any, work: Path, case: str, label: str,
+              overrides: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    from .bench import say, sph_child, warm_up
+    warm_up(plan, case, overrides[0])
+    rows = []
+    for over in overrides:
+        out = work / f"{label}_{over['sph.dx']:.6f}"
+        spec = {"mode": "run", "case": case, "threads": max(plan.threads), "overrides": over,
+                "out": str(out)}
+        r = sph_child(spec)
+        if not r["ok"]:
+            say(plan, f"error {case} dx={over['sph.dx']:.5f} FAILED: {r['error']}")
+            rows.append({"code": "sph", "case": case, "dx": over["sph.dx"], "ok": False,
+                         "error": r["error"]})
+            continue
+        res = r["result"]
+        row = {"code": "sph", "case": case, "ok": True, **res, "rss_mb": r["rss_kb"] / 1024,
+               "wall_per_sim_s": res["wall_time_s"] / res["t_end"]}
+        series = read_csv(out / "series.csv")
+        if case == "dambreak_water":
+            e = martin_moyce_errors(series, cases.get(case, over))
+            row["errors"] = {k: e[k] for k in ("front_rms_raw", "front_rms_shifted",
+                                               "height_rms")}
+        else:
+            row["errors"] = errors_against_vof(series, case, res["t_end"])
+        say(plan, f"error {case} dx={res['dx']:.5f}: {res['wall_time_s']:.1f} s wall, "
+            f"{row['errors']}")
+        rows.append(row)
+    return rows
+
+
+def vof_rows(runs: tuple[Path, ...], t_end: float, name: str = "slope20_h5"
+             ) -> list[dict[str, Any]]:
+    """VOF runs of other meshes (run folders with run.json, series.csv) against the reference,
+    over [0, t_end]; their cost is their recorded wall time over their simulated time."""
+    rows = []
+    for d in runs:
+        meta = read_json(Path(d) / "run.json")
+        series = read_csv(Path(d) / "series.csv")
+        rows.append({"code": "vof", "case": name, "ok": True, "dx": meta["dx"],
+                     "cells": meta.get("cells"), "ranks": meta.get("ranks"),
+                     "t_end": meta["t_end"], "wall_time_s": meta["wall_time_s"],
+                     "wall_per_sim_s": meta["wall_time_s"] / meta["t_end"],
+                     "errors": errors_against_vof(series, name, t_end), "source": str(d)})
+    ref = vof_baseline_meta(name)
+    rows.append({"code": "vof", "case": name, "ok": True, "dx": ref["dx"], "cells": ref["cells"],
+                 "ranks": ref["ranks"], "t_end": ref["t_end"], "wall_time_s": ref["wall_time_s"],
+                 "wall_per_sim_s": ref["wall_time_s"] / ref["t_end"],
+                 "errors": {}, "source": "reference (baseline)"})
+    return rows
+
+
+def bench_error(plan: Any, work: Path) -> dict[str, list[dict[str, Any]]]:
+    """All run-time-against-error rows of the plan."""
+    a = cases.get("dambreak_water").reservoir.length
+    mm = [{"sph.dx": a / n, "run.snapshot_interval": 0.0}
+          for n in MM_DIVISIONS[bool(plan.quick)]]
+    slope = [{"sph.dx": dx, "sph.viscous_scheme": "implicit", "run.t_end": plan.error_t_end,
+              "run.snapshot_interval": 0.0} for dx in SLOPE_DX[bool(plan.quick)]]
+    out = {"dambreak_water": _sph_runs(plan, work, "dambreak_water", "mm", mm),
+           "slope20_h5": _sph_runs(plan, work, "slope20_h5", "slope", slope)}
+    out["slope20_h5"] += vof_rows(tuple(plan.vof_runs), plan.error_t_end)
+    return out
+
+
+def finite(v: Any) -> bool:
+    """A number that can go on a log axis."""
+    return isinstance(v, (int, float)) and bool(np.isfinite(v)) and v > 0

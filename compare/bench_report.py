@@ -1,0 +1,267 @@
+"""``BENCHMARKS.md`` and ``benchmarks/benchmarks.csv``, ``benchmarks/bench_error.png`` (under
+``--out``) from the results of ``compare.bench``."""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from .series import atomic_write_text
+
+TARGET_NS_BINGHAM_2T = 300.0  # issue 5: Bingham flume step <= 0.3 us per particle-step, 2 threads
+TARGET_FLAT = 1.5             # cost flat within 1.5x from 2.5k to 160k particles
+TARGET_RSS_MB = 1024.0        # under 1 GB at 160k particles
+TARGET_RATIO = 2.0            # ours at least 2x cheaper than PySPH WCSPH
+
+
+def _f(v: Any, fmt: str = "{:.3g}") -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return fmt.format(v)
+
+
+def _mmm(s: dict[str, float] | None, fmt: str = "{:.0f}") -> str:
+    """median (min-max) of a stats dict."""
+    if not s or not s.get("n"):
+        return "-"
+    return f"{fmt.format(s['median'])} ({fmt.format(s['min'])}-{fmt.format(s['max'])})"
+
+
+def _clean(text: str, n: int) -> str:
+    """An error message fit for a table cell."""
+    return " ".join(text.replace("|", "/").split())[:n]
+
+
+def _machine() -> str:
+    cpu = "?"
+    try:
+        for ln in Path("/proc/cpuinfo").read_text().splitlines():
+            if ln.startswith("model name"):
+                cpu = ln.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}"
+
+
+def _commit() -> str:
+    if os.environ.get("COMPARE_BENCH_COMMIT"):  # set when benchmarking a clean copy of a commit
+        return os.environ["COMPARE_BENCH_COMMIT"]
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, cwd=Path(__file__).parent, timeout=10)
+        return out.stdout.strip() or "?"
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+
+
+def cost_section(rows: list[dict[str, Any]]) -> list[str]:
+    """Markdown of part 1 and its targets."""
+    out = ["## 1. SPH cost per particle-step, `slope20_h5` (stepping only)", "",
+           "| fluid N | dx (mm) | viscous scheme | threads | particles/step (fluid+ghost) | "
+           "ns / particle-step | ns / fluid particle-step | CG iterations/step | peak RSS (MB) "
+           "| steps x blocks |", "|---" * 10 + "|"]
+    for r in rows:
+        if not r["ok"]:
+            out.append(f"| ~{r['n_target']} | {1e3 * r['dx']:.2f} | {r['scheme']} | "
+                       f"{r['threads']} | failed: {_clean(r['error'], 80)} |||||| ")
+            continue
+        out.append(
+            f"| {r['fluid_particles']} | {1e3 * r['dx']:.2f} | {r['scheme']} | {r['threads']} | "
+            f"{_f(r['particles_per_step']['median'], '{:.0f}')} | "
+            f"{_mmm(r['ns_per_particle_step'])} | {_mmm(r['ns_per_fluid_particle_step'])} | "
+            f"{_f(r['solver_iterations_per_step']['median'], '{:.1f}')} | "
+            f"{r['rss_mb']:.0f} | {r['steps_per_block']['median']:.0f} x "
+            f"{r['ns_per_particle_step']['n']} |")
+    out += ["", "Median (min-max) over the timed blocks. Targets (issue 5):", ""]
+    ok = [r for r in rows if r["ok"]]
+    for scheme in sorted({r["scheme"] for r in ok}):
+        two = [r for r in ok if r["scheme"] == scheme and r["threads"] == 2]
+        if two:
+            worst = max(r["ns_per_particle_step"]["median"] for r in two)
+            out.append(f"- Bingham step, {scheme} viscosity, 2 threads: {worst:.0f} ns per "
+                       f"particle-step at worst over N (target <= {TARGET_NS_BINGHAM_2T:.0f}): "
+                       f"{'meets' if worst <= TARGET_NS_BINGHAM_2T else 'misses'}.")
+        for th in sorted({r["threads"] for r in ok}):
+            sel = [r["ns_per_particle_step"]["median"] for r in ok
+                   if r["scheme"] == scheme and r["threads"] == th]
+            if len(sel) > 1:
+                flat = max(sel) / min(sel)
+                out.append(f"- Flatness, {scheme}, {th} thread(s): max/min over N = {flat:.2f} "
+                           f"(target <= {TARGET_FLAT}): "
+                           f"{'meets' if flat <= TARGET_FLAT else 'misses'}.")
+    big = [r for r in ok if r["fluid_particles"] >= 100000]
+    if big:
+        rss = max(r["rss_mb"] for r in big)
+        out.append(f"- Peak RSS at {big[0]['fluid_particles']} fluid particles: {rss:.0f} MB at "
+                   f"most (target < {TARGET_RSS_MB:.0f}): "
+                   f"{'meets' if rss < TARGET_RSS_MB else 'misses'}.")
+    return out + [""]
+
+
+def pysph_section(res: dict[str, Any]) -> list[str]:
+    """Markdown of part 2."""
+    out = ["## 2. PySPH `dam_break_2d` (WCSPH) against ours, same run", ""]
+    if res.get("skipped"):
+        return out + [f"Skipped: {res['skipped']}", ""]
+    out += ["| code | dx (m) | threads | particles (fluid + boundary/ghost) | fluid | steps | "
+            "ns / particle-step | ns / fluid particle-step | wall s per simulated s | runs |",
+            "|---" * 10 + "|"]
+    for r in res["rows"]:
+        out.append(f"| {r['code']} | {r['dx']:g} | {r['threads']} | {_f(r['particles'], '{:.0f}')} "
+                   f"| {_f(r['fluid'], '{:.0f}')} | {_f(r['steps'], '{:.0f}')} | "
+                   f"{_mmm(r['ns_per_particle_step'])} | {_mmm(r['ns_per_fluid_particle_step'])} "
+                   f"| {_mmm(r['wall_per_sim_s'], '{:.1f}')} | {r['ns_per_particle_step']['n']} |")
+    out += ["", "Ratio PySPH / ours of the medians (target >= 2 per particle-step):", ""]
+    for q in res["ratios"]:
+        out.append(f"- dx {q['dx']:g}, {q['threads']} thread(s): per particle-step "
+                   f"{_f(q['per_particle_step'], '{:.2f}')}, per fluid particle-step "
+                   f"{_f(q['per_fluid_particle_step'], '{:.2f}')}, per simulated second "
+                   f"{_f(q['per_sim_s'], '{:.2f}')}.")
+    out += ["", res.get("note", ""), ""]
+    return out
+
+
+def solution_section(res: dict[str, Any] | None) -> list[str]:
+    """Markdown of part 3."""
+    out = ["## 3. Time to solution, `slope20_h5`, 10 s", ""]
+    if res is None:
+        return out + ["Not run.", ""]
+    sph = res.get("sph")
+    if sph is None:
+        out.append("- SPH (dx = 6 mm, 10 s): not run in `--quick` (run `compare bench` without "
+                   "it, or `--parts solution`).")
+    elif "error" in sph:
+        out.append(f"- SPH: failed: {sph['error']}")
+    else:
+        err = ", ".join(f"{k} {_f(v)}" for k, v in sph.get("errors", {}).items())
+        out.append(f"- SPH, dx = 6 mm, implicit viscosity, {sph['threads']} threads: "
+                   f"{sph['wall_time_s']:.0f} s wall, {sph['steps']} steps, binding limit "
+                   f"{sph['binding_limit']}, peak RSS {sph['rss_mb']:.0f} MB; against the VOF "
+                   f"reference: {err}.")
+    v = res["vof"]
+    out.append(f"- VOF (stored baseline, dx = {1e3 * v['dx']:g} mm, {v['cells']} cells, "
+               f"{v['ranks']} ranks): {v['wall_time_s']:.0f} s wall ({v['wall_time_s'] / 60:.1f} "
+               f"min) for {v['t_end']:g} s, {v['steps']} steps, read from "
+               "`compare/baselines/slope20_h5/foam/run.json` (not rerun). Serial VOF: not run "
+               "(too long now); DESIGN.md's 0.5 s of flow at 5 mm took 91 s serial against 49 s "
+               f"on 2 ranks, so about {v['wall_time_s'] * 91 / 49 / 60:.0f} min at this "
+               "baseline's pace.")
+    return out + [""]
+
+
+def error_section(res: dict[str, Any], png: str | None) -> list[str]:
+    """Markdown of part 4."""
+    out = ["## 4. Run time against error", ""]
+    for case, rows in res.items():
+        keys = sorted({k for r in rows if r.get("ok") for k in r.get("errors", {})})
+        out += [f"### `{case}`", "", "| code | dx (mm) | particles / cells | threads / ranks | "
+                "t_end (s) | wall (s) | wall s per simulated s |"
+                + "".join(f" {k} |" for k in keys),
+                "|---" * (7 + len(keys)) + "|"]
+        for r in rows:
+            if not r.get("ok"):
+                out.append(f"| {r['code']} | {1e3 * r['dx']:.2f} | failed: "
+                           f"{_clean(r['error'], 100)} |")
+                continue
+            n = r.get("fluid_particles_initial") or r.get("cells")
+            par = r.get("threads") or r.get("ranks")
+            errs = "".join(f" {_f(r['errors'].get(k))} |" for k in keys)
+            tag = " (reference)" if str(r.get("source", "")).startswith("reference") else ""
+            out.append(f"| {r['code']}{tag} | {1e3 * r['dx']:.2f} | {n} | {par} | "
+                       f"{r['t_end']:g} | {r['wall_time_s']:.1f} | {r['wall_per_sim_s']:.1f} | "
+                       f"{errs}")
+        out.append("")
+    if png:
+        out += [f"![run time against error]({png})", ""]
+    return out
+
+
+def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
+    """Tidy rows: section, case, code, config, threads, quantity, median, min, max, n."""
+    rows: list[list[Any]] = []
+
+    def add(sec, case, code, cfg, th, q, s):
+        if isinstance(s, dict):
+            rows.append([sec, case, code, cfg, th, q, s["median"], s["min"], s["max"], s["n"]])
+        elif s is not None:
+            rows.append([sec, case, code, cfg, th, q, s, s, s, 1])
+
+    for r in results.get("cost", []):
+        if r["ok"]:
+            cfg = f"N={r['fluid_particles']};dx={r['dx']:.6g};{r['scheme']}"
+            for q in ("ns_per_particle_step", "ns_per_fluid_particle_step",
+                      "particles_per_step", "solver_iterations_per_step"):
+                add("cost", "slope20_h5", "sph", cfg, r["threads"], q, r[q])
+            add("cost", "slope20_h5", "sph", cfg, r["threads"], "peak_rss_mb", r["rss_mb"])
+    for r in (results.get("pysph") or {}).get("rows", []):
+        cfg = f"dx={r['dx']:g};particles={r['particles']}"
+        for q in ("ns_per_particle_step", "ns_per_fluid_particle_step", "wall_per_sim_s"):
+            add("pysph", "dam_break_2d", r["code"], cfg, r["threads"], q, r[q])
+    sol = (results.get("solution") or {}).get("sph")
+    if sol and "error" not in sol:
+        add("solution", "slope20_h5", "sph", "dx=0.006", sol["threads"], "wall_s",
+            sol["wall_time_s"])
+    vof = (results.get("solution") or {}).get("vof")
+    if vof:
+        add("solution", "slope20_h5", "vof", f"dx={vof['dx']}", vof["ranks"], "wall_s",
+            vof["wall_time_s"])
+    for case, rs in (results.get("error") or {}).items():
+        for r in rs:
+            if r.get("ok"):
+                cfg = f"dx={r['dx']:.6g};t_end={r['t_end']:g}"
+                par = r.get("threads") or r.get("ranks")
+                add("error", case, r["code"], cfg, par, "wall_per_sim_s", r["wall_per_sim_s"])
+                for k, v in r["errors"].items():
+                    add("error", case, r["code"], cfg, par, k, v)
+    return rows
+
+
+def write(results: dict[str, Any], out: Path) -> dict[str, Any]:
+    """Write BENCHMARKS.md, benchmarks.csv (and the plot) into ``out``; print the Markdown."""
+    from .bench_plot import plot_error
+    side = out / "benchmarks"  # the CSV and the plot (at the repo root: the benchmarks/ folder)
+    side.mkdir(parents=True, exist_ok=True)
+    png = None
+    if results.get("error"):
+        png = "benchmarks/bench_error.png"
+        plot_error(results["error"], out / png)
+    plan = results["plan"]
+    lb, la = results["load_before"], results["load_after"]
+    cmd = "compare " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "compare" else \
+        "compare bench" + (" --quick" if plan.quick else "")
+    md = ["# Benchmarks", "",
+          f"Command: `{cmd}`; "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(results['started']))}; "
+          f"commit {_commit()}; {_machine()}; {results['wall_s'] / 60:.1f} min in all.", "",
+          f"Load average (1, 5, 15 min) before: {lb[0]:.2f} {lb[1]:.2f} {lb[2]:.2f}, after: "
+          f"{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} (the CPU is shared: an OpenFOAM baseline at nice "
+          "19 and other work; on 2 cores a load above 2 means the timings include waiting).", "",
+          "Each measurement ran in its own process; numba kernels came from a warm cache (a "
+          "warm-up process first, then untimed steps in each process). Costs count every "
+          "particle of a step (fluid + ghost) and, apart, the fluid alone.", ""]
+    if "cost" in results:
+        md += cost_section(results["cost"])
+    if "pysph" in results:
+        md += pysph_section(results["pysph"])
+    if "solution" in results:
+        md += solution_section(results["solution"])
+    if results.get("error"):
+        md += error_section(results["error"], png)
+    text = "\n".join(md).rstrip() + "\n"
+    atomic_write_text(out / "BENCHMARKS.md", text)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["section", "case", "code", "config", "threads", "quantity", "median", "min",
+                "max", "n"])
+    w.writerows(csv_rows(results))
+    atomic_write_text(side / "benchmarks.csv", buf.getvalue())
+    print(text, end="")
+    return {"markdown": out / "BENCHMARKS.md", "csv": side / "benchmarks.csv", "text": text}

@@ -1,0 +1,105 @@
+"""One SPH benchmark measurement, run in its own process by ``compare.bench``.
+
+``python -m compare.bench_sph SPEC_JSON`` prints one JSON line. ``SPEC_JSON`` holds ``case``
+(a named case), ``overrides`` (dotted case keys), ``threads`` and ``mode``:
+
+- ``"steps"``: the cost of the compiled step loop alone. The scene is built, ``warm_steps``
+  steps are taken (numba loads or compiles the kernels then; that time is reported apart as
+  ``warm_s``), then ``repeats`` blocks of ``steps`` steps are each timed with
+  ``time.perf_counter``. Per block: wall time, particle-steps (fluid + ghost) and fluid
+  particle-steps, from the solver's own counters; no probe is sampled.
+- ``"run"``: a whole case run through ``compare.sph_adapter.run_case`` into ``out`` (series,
+  run.json); the wall time is the adapter's (the stepping and probe loop, not setup).
+
+Every result carries ``peak_rss_kb``: this process's peak resident set
+(``getrusage(RUSAGE_SELF).ru_maxrss``), so it includes Python, numba and LLVM (about 150-250 MB
+before any particle exists).
+"""
+from __future__ import annotations
+
+import json
+import resource
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from . import cases
+
+
+def _peak_rss_kb() -> int:
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)  # kB on Linux
+
+
+def _counters(solver: Any) -> tuple[int, float, float, int]:
+    """(steps, particle-steps, fluid particle-steps, implicit-solve iterations) so far."""
+    from sph import stepper as st
+    return (int(solver.cnt[st.STEPS]), float(solver.acc[st.PSTEPS]),
+            float(solver.acc[st.FSTEPS]), int(solver.cnt[st.ITERS]))
+
+
+def _last_dt(solver: Any) -> float:
+    from sph import stepper as st
+    return float(solver.acc[st.DT_LOG])
+
+
+def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
+    """Time blocks of the step loop of one scene (see the module docstring)."""
+    from sph.solver import Solver
+
+    from .sph_adapter import scene_of
+    t0 = time.perf_counter()
+    case = cases.get(spec["case"], spec.get("overrides", {}))
+    scene = scene_of(case)
+    solver = Solver(scene, [], threads=int(spec["threads"]))
+    setup = time.perf_counter() - t0
+    t_end = scene.t_end
+    t0 = time.perf_counter()
+    solver.advance_to(t_end, max_steps=int(spec["warm_steps"]))
+    warm = time.perf_counter() - t0
+    blocks = []
+    for _ in range(int(spec["repeats"])):
+        s0, p0, f0, i0 = _counters(solver)
+        t0 = time.perf_counter()
+        solver.advance_to(t_end, max_steps=int(spec["steps"]))
+        wall = time.perf_counter() - t0
+        s1, p1, f1, i1 = _counters(solver)
+        if s1 == s0:
+            break  # the run reached its end time
+        blocks.append({"wall_s": wall, "steps": s1 - s0, "particle_steps": p1 - p0,
+                       "fluid_particle_steps": f1 - f0, "solver_iterations": i1 - i0})
+    return {"fluid_particles": int(scene.n), "setup_s": setup, "warm_s": warm,
+            "dx": case.sph.dx, "h": scene.numerics.h, "t_reached": solver.t,
+            "dt_last": _last_dt(solver),
+            "blocks": blocks, "peak_rss_kb": _peak_rss_kb()}
+
+
+def measure_run(spec: dict[str, Any]) -> dict[str, Any]:
+    """A whole run of a case into ``spec["out"]``; returns its run.json plus the peak RSS."""
+    from .sph_adapter import run_case
+    over = dict(spec.get("overrides", {}))
+    over["sph.threads"] = int(spec["threads"])
+    case = cases.get(spec["case"], over)
+    meta = run_case(case, Path(spec["out"]), progress=False)
+    keep = ("dx", "h", "fluid_particles_initial", "ghost_particles_last", "steps", "t_end",
+            "wall_time_s", "particle_steps_per_s", "fluid_particle_steps_per_s",
+            "binding_limit", "limit_steps", "viscous_scheme", "threads",
+            "viscous_solver_iterations")
+    out = {k: meta.get(k) for k in keep}
+    out["peak_rss_kb"] = _peak_rss_kb()
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    spec = json.loads(argv[0])
+    if spec.get("mode") == "run":
+        res = measure_run(spec)
+    else:
+        res = measure_steps(spec)
+    print(json.dumps(res), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
