@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -90,6 +91,10 @@ def run_child(cmd: list[str], env: dict[str, str] | None = None, timeout: float 
         timer.start()
         try:
             _, status, usage = os.wait4(proc.pid, 0)
+        except BaseException:  # Ctrl-C or SIGTERM (see cmd_bench): no orphan keeps running
+            proc.kill()
+            proc.wait()
+            raise
         finally:
             timer.cancel()
         proc.returncode = os.waitstatus_to_exitcode(status)
@@ -245,6 +250,10 @@ def default_out() -> Path:
     return root if (root / "pyproject.toml").is_file() else Path(".")
 
 
+def _sigterm(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt  # so run_child ends the measurement it waits for
+
+
 def cmd_bench(args: Any) -> int:
     """``compare bench``: validate the options (exit 2 on a bad one), run, write."""
     from .cli import UsageError, _check_writable
@@ -267,6 +276,7 @@ def cmd_bench(args: Any) -> int:
     plan = Plan.make(args.quick, sizes=_ints(args.sizes, "sizes"), threads=threads,
                      parts=parts, repeats=args.repeats, vof_runs=tuple(args.vof_run) or None,
                      pysph_python=args.pysph_python)
+    signal.signal(signal.SIGTERM, _sigterm)
     written = run_bench(plan, out)
     print(f"bench: {written['markdown']}, {written['csv']}", file=sys.stderr)
     return 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import os
 import platform
@@ -19,6 +20,10 @@ TARGET_NS_BINGHAM_2T = 300.0  # issue 5: Bingham flume step <= 0.3 us per partic
 TARGET_FLAT = 1.5             # cost flat within 1.5x from 2.5k to 160k particles
 TARGET_RSS_MB = 1024.0        # under 1 GB at 160k particles
 TARGET_RATIO = 2.0            # ours at least 2x cheaper than PySPH WCSPH
+# PySPH 1.0b2 builds from source; without build isolation it needs cyarray and compyle first
+PYSPH_SETUP = ("python3 -m venv /work/venvs/pysph\n/work/venvs/pysph/bin/pip install 'cython>=3' "
+               "numpy mako setuptools wheel cyarray compyle pytools beaker\n"
+               "/work/venvs/pysph/bin/pip install --no-build-isolation pysph==1.0b2")
 
 
 def _f(v: Any, fmt: str = "{:.3g}") -> str:
@@ -110,7 +115,9 @@ def pysph_section(res: dict[str, Any]) -> list[str]:
     """Markdown of part 2."""
     out = ["## 2. PySPH `dam_break_2d` (WCSPH) against ours, same run", ""]
     if res.get("skipped"):
-        return out + [f"Skipped: {res['skipped']}", ""]
+        return out + [f"Skipped: {res['skipped']}", "", "PySPH lives in its own virtual "
+                      "environment, outside the repo (it is never a dependency of ours):", "",
+                      "```sh", PYSPH_SETUP, "```", ""]
     out += ["| code | dx (m) | threads | particles (fluid + boundary/ghost) | fluid | steps | "
             "ns / particle-step | ns / fluid particle-step | wall s per simulated s | runs |",
             "|---" * 10 + "|"]
@@ -119,10 +126,13 @@ def pysph_section(res: dict[str, Any]) -> list[str]:
                    f"| {_f(r['fluid'], '{:.0f}')} | {_f(r['steps'], '{:.0f}')} | "
                    f"{_mmm(r['ns_per_particle_step'])} | {_mmm(r['ns_per_fluid_particle_step'])} "
                    f"| {_mmm(r['wall_per_sim_s'], '{:.1f}')} | {r['ns_per_particle_step']['n']} |")
-    out += ["", "Ratio PySPH / ours of the medians (target >= 2 per particle-step):", ""]
+    out += ["", f"Ratio PySPH / ours of the medians (target >= {TARGET_RATIO:g} per "
+            "particle-step):", ""]
     for q in res["ratios"]:
+        pp = q["per_particle_step"]
+        verdict = "-" if pp is None else ("meets" if pp >= TARGET_RATIO else "misses")
         out.append(f"- dx {q['dx']:g}, {q['threads']} thread(s): per particle-step "
-                   f"{_f(q['per_particle_step'], '{:.2f}')}, per fluid particle-step "
+                   f"{_f(pp, '{:.2f}')} ({verdict}), per fluid particle-step "
                    f"{_f(q['per_fluid_particle_step'], '{:.2f}')}, per simulated second "
                    f"{_f(q['per_sim_s'], '{:.2f}')}.")
     out += ["", res.get("note", ""), ""]
@@ -263,5 +273,9 @@ def write(results: dict[str, Any], out: Path) -> dict[str, Any]:
                 "max", "n"])
     w.writerows(csv_rows(results))
     atomic_write_text(side / "benchmarks.csv", buf.getvalue())
+    raw = {k: v for k, v in results.items() if k != "plan"}
+    raw["plan"] = {k: (list(map(str, v)) if k == "vof_runs" else v)
+                   for k, v in vars(plan).items()}
+    atomic_write_text(side / "results.json", json.dumps(raw, indent=1, default=str) + "\n")
     print(text, end="")
     return {"markdown": out / "BENCHMARKS.md", "csv": side / "benchmarks.csv", "text": text}
