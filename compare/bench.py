@@ -276,7 +276,10 @@ def cmd_bench(args: Any) -> int:
     plan = Plan.make(args.quick, sizes=_ints(args.sizes, "sizes"), threads=threads,
                      parts=parts, repeats=args.repeats, vof_runs=tuple(args.vof_run) or None,
                      pysph_python=args.pysph_python)
-    signal.signal(signal.SIGTERM, _sigterm)
-    written = run_bench(plan, out)
+    old = signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        written = run_bench(plan, out)
+    finally:
+        signal.signal(signal.SIGTERM, old)
     print(f"bench: {written['markdown']}, {written['csv']}", file=sys.stderr)
     return 0
