@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from . import baseline as B
-from . import cases
+from . import cases, outdir
 from . import filters as F
 from .case import CaseError
 from .metrics import (FILTER_WINDOW, filtered_peak, first_contact, momentum_floors,
@@ -60,7 +60,9 @@ def run_one(name: str, code: str, out: str, overrides: dict[str, Any], fresh: bo
             pass
     case = cases.get(name, overrides)
     runner = pipeline.sph_runner() if code == "sph" else pipeline.foam_runner()
-    runner(case, dest, progress=False, resume=dest.exists())
+    # an interrupted run of this case (its work folder holds a checkpoint) continues
+    resume = outdir.find_partial(dest, outdir.RESUME_MARKERS[code]) is not None
+    runner(case, dest, progress=False, resume=resume)
     return {"case": name, "code": code, "status": "ran", "wall_s": time.monotonic() - t0}
 
 
