@@ -150,6 +150,8 @@ def block_rates(blocks: list[dict[str, Any]]) -> dict[str, list[float]]:
         "ns_per_particle_step": [1e9 * b["wall_s"] / b["particle_steps"] for b in blocks],
         "ns_per_fluid_particle_step": [1e9 * b["wall_s"] / b["fluid_particle_steps"]
                                        for b in blocks],
+        "cpu_ns_per_particle_step": [1e9 * b["cpu_s"] / b["particle_steps"] for b in blocks
+                                     if "cpu_s" in b],
         "particles_per_step": [b["particle_steps"] / b["steps"] for b in blocks],
         "solver_iterations_per_step": [b["solver_iterations"] / b["steps"] for b in blocks],
         "steps_per_block": [float(b["steps"]) for b in blocks],

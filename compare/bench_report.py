@@ -71,17 +71,18 @@ def cost_section(rows: list[dict[str, Any]]) -> list[str]:
     """Markdown of part 1 and its targets."""
     out = ["## 1. SPH cost per particle-step, `slope20_h5` (stepping only)", "",
            "| fluid N | dx (mm) | viscous scheme | threads | particles/step (fluid+ghost) | "
-           "ns / particle-step | ns / fluid particle-step | CG iterations/step | peak RSS (MB) "
-           "| steps x blocks |", "|---" * 10 + "|"]
+           "ns / particle-step | ns / fluid particle-step | CPU ns / particle-step (all "
+           "threads) | CG iterations/step | peak RSS (MB) | steps x blocks |", "|---" * 11 + "|"]
     for r in rows:
         if not r["ok"]:
             out.append(f"| ~{r['n_target']} | {1e3 * r['dx']:.2f} | {r['scheme']} | "
-                       f"{r['threads']} | failed: {_clean(r['error'], 80)} |||||| ")
+                       f"{r['threads']} | failed: {_clean(r['error'], 80)} ||||||| ")
             continue
         out.append(
             f"| {r['fluid_particles']} | {1e3 * r['dx']:.2f} | {r['scheme']} | {r['threads']} | "
             f"{_f(r['particles_per_step']['median'], '{:.0f}')} | "
             f"{_mmm(r['ns_per_particle_step'])} | {_mmm(r['ns_per_fluid_particle_step'])} | "
+            f"{_mmm(r.get('cpu_ns_per_particle_step'))} | "
             f"{_f(r['solver_iterations_per_step']['median'], '{:.1f}')} | "
             f"{r['rss_mb']:.0f} | {r['steps_per_block']['median']:.0f} x "
             f"{r['ns_per_particle_step']['n']} |")
@@ -208,8 +209,10 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
         if r["ok"]:
             cfg = f"N={r['fluid_particles']};dx={r['dx']:.6g};{r['scheme']}"
             for q in ("ns_per_particle_step", "ns_per_fluid_particle_step",
-                      "particles_per_step", "solver_iterations_per_step"):
-                add("cost", "slope20_h5", "sph", cfg, r["threads"], q, r[q])
+                      "cpu_ns_per_particle_step", "particles_per_step",
+                      "solver_iterations_per_step"):
+                if q in r:
+                    add("cost", "slope20_h5", "sph", cfg, r["threads"], q, r[q])
             add("cost", "slope20_h5", "sph", cfg, r["threads"], "peak_rss_mb", r["rss_mb"])
     for r in (results.get("pysph") or {}).get("rows", []):
         cfg = f"dx={r['dx']:g};particles={r['particles']}"

@@ -6,8 +6,10 @@
 - ``"steps"``: the cost of the compiled step loop alone. The scene is built, ``warm_steps``
   steps are taken (numba loads or compiles the kernels then; that time is reported apart as
   ``warm_s``), then ``repeats`` blocks of ``steps`` steps are each timed with
-  ``time.perf_counter``. Per block: wall time, particle-steps (fluid + ghost) and fluid
-  particle-steps, from the solver's own counters; no probe is sampled.
+  ``time.perf_counter`` (wall) and ``time.process_time`` (CPU of all threads: on a shared
+  machine it shows the cost apart from the waiting). Per block: wall and CPU time,
+  particle-steps (fluid + ghost) and fluid particle-steps, from the solver's own counters;
+  no probe is sampled.
 - ``"run"``: a whole case run through ``compare.sph_adapter.run_case`` into ``out`` (series,
   run.json); the wall time is the adapter's (the stepping and probe loop, not setup).
 
@@ -60,13 +62,13 @@ def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
     blocks = []
     for _ in range(int(spec["repeats"])):
         s0, p0, f0, i0 = _counters(solver)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         solver.advance_to(t_end, max_steps=int(spec["steps"]))
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         s1, p1, f1, i1 = _counters(solver)
         if s1 == s0:
             break  # the run reached its end time
-        blocks.append({"wall_s": wall, "steps": s1 - s0, "particle_steps": p1 - p0,
+        blocks.append({"wall_s": wall, "cpu_s": cpu, "steps": s1 - s0, "particle_steps": p1 - p0,
                        "fluid_particle_steps": f1 - f0, "solver_iterations": i1 - i0})
     return {"fluid_particles": int(scene.n), "setup_s": setup, "warm_s": warm,
             "dx": case.sph.dx, "h": scene.numerics.h, "t_reached": solver.t,
