@@ -25,7 +25,8 @@ from .experiments import martin_moyce_errors
 from .metrics import compare, load_tolerances
 from .series import Series, read_csv, read_json
 
-MM_DIVISIONS = {True: (16, 20, 25), False: (16, 25, 35, 50)}  # dx = a / n, quick / full
+MM_DIVISIONS = {True: (25, 30, 35), False: (25, 30, 35, 45)}  # dx = a / n, quick / full
+# (coarser, a/16 and a/20, sph.health stops the run: mechanical energy > 1 % above its minimum)
 SLOPE_DX = {True: (0.01, 0.009, 0.008), False: (0.01, 0.008, 0.006)}  # m (<= the 1 cm obstacle)
 SLOPE_METRICS = {  # label -> metric name in compare.metrics (the relative diff is taken)
     "front_l2": "front.rel_l2",

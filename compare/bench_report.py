@@ -248,8 +248,8 @@ def write(results: dict[str, Any], out: Path) -> dict[str, Any]:
         plot_error(results["error"], out / png)
     plan = results["plan"]
     lb, la = results["load_before"], results["load_after"]
-    cmd = "compare " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name == "compare" else \
-        "compare bench" + (" --quick" if plan.quick else "")
+    cmd = "compare " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["bench"] else \
+        "compare bench" + (" --quick" if plan.quick else "")  # called from Python
     md = ["# Benchmarks", "",
           f"Command: `{cmd}`; "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(results['started']))}; "
