@@ -54,17 +54,20 @@ def main(argv: list[str] | None = None) -> int:
                 pa.m[:] = m
             return arrays
 
-    get_config().use_openmp = bool(args.openmp)
     out = args.dir or tempfile.mkdtemp(prefix="pysph-db-")
     app = TimedDamBreak(fname="dam_break_2d")
+    # PySPH's own --openmp (compyle's parser sets its config from it, default off)
+    argv = ["--dx", str(args.dx), "--tf", str(args.tf), "--disable-output", "--quiet", "-d", out]
     t0 = time.perf_counter()
-    app.setup(["--dx", str(args.dx), "--tf", str(args.tf), "--disable-output", "--quiet",
-               "-d", out])
+    app.setup(argv + (["--openmp"] if args.openmp else []))
     setup = time.perf_counter() - t0
     t0 = time.perf_counter()
     app.solver.solve(False)  # the stepping loop only (Application.solve adds info files)
     solve = time.perf_counter() - t0
     arrays = {pa.name: pa for pa in app.particles}
+    if get_config().use_openmp != bool(args.openmp):
+        print("pysph_dam_break: PySPH did not take the OpenMP setting", file=sys.stderr)
+        return 1
     print(json.dumps({
         "fluid": int(arrays["fluid"].get_number_of_particles()),
         "boundary": int(arrays["boundary"].get_number_of_particles()),
