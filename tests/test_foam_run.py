@@ -28,7 +28,7 @@ DX, T_END = 0.02, 0.5  # 3018 cells; the front reaches the obstacle at about 0.3
 SENSOR_Q = ("depth", "discharge", "velocity", "momentum", "integrated_momentum",
             "kinetic_energy")
 EXPECTED = ({("front", "bed"), ("depth", "upstream"), ("first_contact", "obstacle")}
-            | {(q, s) for q in SENSOR_Q for s in ("X1", "X2", "X3")}
+            | {(q, s) for q in SENSOR_Q for s in ("X1", "X2", "X3", "Xobs")}
             | {(q, "obstacle") for q in ("pressure_max", "pressure_mean", "force", "impulse")})
 
 
