@@ -21,14 +21,13 @@ sensor, the peak obstacle pressure raw and filtered (moving average, ``metrics.F
 and their rise times (first contact to the peak). Per factor, the spread (max - min) of each
 over the factor's stable runs, relative to the default run. The paper (Laigle et al. 2007)
 states that the peak pressure and its rise time depend neither on c over 20-150 m/s nor on n:
-:func:`claim` says whether ours holds, with the criterion it uses.
+:func:`compare.stress_report.claim` says whether ours holds, with the criterion it uses.
 
-Writes ``<out>/stress_<code>.md`` and ``.csv``; the runs are in ``<out>/runs/<label>/<code>``.
+Writes ``<out>/stress_<code>.md`` and ``.csv`` (:mod:`compare.stress_report`); the runs are in
+``<out>/runs/<label>/<code>``.
 """
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import os
@@ -40,15 +39,15 @@ from . import cases
 from . import filters as F
 from . import outdir
 from .case import CaseError
-from .metrics import FILTER_WINDOW, filtered_peak, first_contact
-from .series import atomic_write_text, read_csv, read_json
+from .metrics import DRY_DEPTH, FILTER_WINDOW, filtered_peak, first_contact
+from .series import read_csv, read_json
 
 # factor -> (case key, full values, quick values); the default of each is the case's own
 SPH_FACTORS: dict[str, tuple[str, list[float], list[float]]] = {
     "c": ("sph.sound_speed", [10, 20, 35, 150], [10, 20, 35, 150]),
-    "cfl": ("sph.cfl", [0.1, 0.25, 0.4, 0.6], [0.1, 0.25, 0.6]),
+    "cfl": ("sph.cfl", [0.1, 0.25, 0.4, 0.6], [0.25, 0.4, 0.6]),
     "mu_max": ("fluid.viscosity_max", [1e2, 1e3, 1e4], [1e2, 1e3, 1e4]),
-    "n": ("sph.smoothing_interval", [1, 10, 20, 40], [1, 10, 20, 40]),
+    "n": ("sph.smoothing_interval", [1, 10, 20, 40], [1, 20, 40]),
     "dx": ("sph.dx", [0.006, 0.008, 0.01], [0.01, 0.015]),
 }
 FOAM_FACTORS: dict[str, tuple[str, list[float], list[float]]] = {
@@ -61,9 +60,6 @@ FIXED = {"sph": {"sph.viscous_scheme": "implicit", "sph.threads": 1,
                  "run.snapshot_interval": 0.0},
          "foam": {"run.snapshot_interval": 0.0, "foam.ranks": 1}}
 T_FRONT = {"full": 2.0, "quick": 1.0}
-CLAIM_TOL = 0.10  # relative spread below which a quantity "does not depend" on a factor
-METRICS = ("front", "depth_X1", "depth_X2", "depth_X3", "p_raw", "p_filt", "rise_raw",
-           "rise_filt")
 
 
 def factors_of(code: str) -> dict[str, tuple[str, list[float], list[float]]]:
@@ -160,6 +156,16 @@ def _known_outcome(d: Path) -> dict[str, Any] | None:
     return None
 
 
+def cost(overrides: dict[str, Any], case_name: str) -> float:
+    """Relative cost of an SPH variant, particles x steps ~ t_end (c + 4 m/s) / (cfl dx^3),
+    to submit the longest first (the stress run then ends soonest); 1 for VOF."""
+    case = cases.get(case_name, overrides)
+    if "sph.dx" not in overrides:
+        return 1.0
+    sp = case.sph
+    return case.run.t_end * (sp.sound_speed + 4.0) / (sp.cfl * sp.dx ** 3)
+
+
 def run_all(case_name: str, code: str, variants: list[dict[str, Any]], out: Path,
             workers: int | None = None, processes: bool = True, progress: bool = True
             ) -> dict[str, dict[str, Any]]:
@@ -172,9 +178,10 @@ def run_all(case_name: str, code: str, variants: list[dict[str, Any]], out: Path
     t0 = time.monotonic()
     done: dict[str, dict[str, Any]] = {}
     try:
+        order = sorted(variants, key=lambda v: -cost(v["overrides"], case_name))
         futs = {client.submit(run_variant, case_name, code, v["overrides"],
                               str(run_dir(out, v["label"], code)), key=f"stress-{v['label']}",
-                              pure=False): v["label"] for v in variants}
+                              pure=False, priority=-k): v["label"] for k, v in enumerate(order)}
         for k, fut in enumerate(as_completed(futs), 1):
             label = futs[fut]
             try:
@@ -206,10 +213,13 @@ def summarize(d: Path, t_front: float, sensors: int = 3) -> dict[str, Any]:
     out: dict[str, Any] = {"front": F.value_at(*s.get("front", "bed"), t_front)}
     for i in range(sensors):
         pk = F.peak(*F.clip(*s.get("depth", f"X{i + 1}"), 0.0, t_end))
-        out[f"depth_X{i + 1}"] = pk[0] if pk else None
-    raw = F.peak(*s.get("pressure_max", "obstacle"))
-    filt = filtered_peak(s, "pressure_max", 0.0, t_end, FILTER_WINDOW)
+        # below DRY_DEPTH the flow has not reached the sensor: no peak to compare
+        out[f"depth_X{i + 1}"] = pk[0] if pk and pk[0] >= DRY_DEPTH else None
     fc = first_contact(s)
+    # peaks from first contact on (interFoam's window sees the air pressure before it)
+    lo = fc if fc is not None else 0.0
+    raw = F.peak(*F.clip(*s.get("pressure_max", "obstacle"), lo, t_end))
+    filt = filtered_peak(s, "pressure_max", lo, t_end, FILTER_WINDOW)
     out["p_raw"], out["p_filt"] = (raw[0] if raw else None), (filt[0] if filt else None)
     out["rise_raw"] = raw[1] - fc if raw and fc is not None else None
     out["rise_filt"] = filt[1] - fc if filt and fc is not None else None
@@ -219,37 +229,6 @@ def summarize(d: Path, t_front: float, sensors: int = 3) -> dict[str, Any]:
     out["dt_min"] = meta.get("dt_min")
     out["clamped"] = meta.get("clamped")
     return out
-
-
-def spread(rows: list[dict[str, Any]], default: dict[str, Any], metric: str
-           ) -> float | None:
-    """(max - min) over the stable rows, relative to the default run's value."""
-    vals = [r[metric] for r in rows if r.get(metric) is not None]
-    ref = default.get(metric)
-    if len(vals) < 2 or not ref:
-        return None
-    return (max(vals) - min(vals)) / abs(ref)
-
-
-def claim(rows: list[dict[str, Any]], default: dict[str, Any], sample: float
-          ) -> dict[str, Any]:
-    """Do the peak pressures and rise times not depend on the factor of ``rows``?
-
-    "Holds" when every relative spread is within ``CLAIM_TOL`` (10 %), or for a rise time
-    within two pressure samples (``sample``, s), which is the resolution it is measured at.
-    """
-    res: dict[str, Any] = {"n": len([r for r in rows if r.get("p_raw") is not None])}
-    ok = res["n"] >= 2
-    for m in ("p_raw", "p_filt", "rise_raw", "rise_filt"):
-        sp = spread(rows, default, m)
-        res[m] = sp
-        vals = [r[m] for r in rows if r.get(m) is not None]
-        absolute = max(vals) - min(vals) if len(vals) >= 2 else None
-        within = sp is not None and (sp <= CLAIM_TOL or (m.startswith("rise") and absolute
-                                                         is not None and absolute <= 2 * sample))
-        ok = ok and within
-    res["holds"] = ok
-    return res
 
 
 def tabulate(case_name: str, code: str, quick: bool, variants: list[dict[str, Any]],
@@ -267,114 +246,6 @@ def tabulate(case_name: str, code: str, quick: bool, variants: list[dict[str, An
     return rows
 
 
-def _f(x: Any, scale: float = 1.0, fmt: str = ".3g") -> str:
-    if x is None:
-        return "–"
-    return format(int(x), fmt) if fmt == "d" else format(x * scale, fmt)
-
-
-def verdict(row: dict[str, Any]) -> str:
-    if row["status"] == "blew up":
-        return f"blew up at t = {row['t_fail']:.4g} s ({row['criterion']})"
-    if row["status"] in ("failed", "error"):
-        return f"{row['status']}: {row.get('message', '')[:120]}"
-    return row["status"]
-
-
-def write_tables(out: Path, case_name: str, code: str, quick: bool,
-                 rows: list[dict[str, Any]], command: str, base_overrides: dict[str, Any]
-                 ) -> Path:
-    """``<out>/stress_<code>.md`` and ``.csv``; returns the Markdown path."""
-    out.mkdir(parents=True, exist_ok=True)
-    cols = ["code", "label", "factor", "value", "status", "t_fail", "criterion", "steps",
-            "wall_s", "dt_min", "clamped", "first_contact", *METRICS, "message"]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for r in rows:
-        w.writerow([code if c == "code" else ("" if r.get(c) is None else r.get(c))
-                    for c in cols])
-    atomic_write_text(out / f"stress_{code}.csv", buf.getvalue())
-
-    default = next(r for r in rows if r["label"] == "default")
-    base = cases.get(case_name, base_overrides)
-    t_front = front_time(quick, base_overrides)
-    md = [f"# Stress test: {case_name}, {code.upper()}{' (quick)' if quick else ''}\n",
-          f"Command: `{command}`\n"]
-    md.append(_intro(code, base))
-    md += ["## Stability map\n", "| factor | value | verdict | steps | dt min (s) | guard "
-           "events | wall (s) |", "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        md.append(f"| {r['factor']} | {_f(r['value'])} | {verdict(r)} | "
-                  f"{_f(r.get('steps'), fmt='d')} | {_f(r.get('dt_min'))} | "
-                  f"{_f(r.get('clamped'), fmt='d')} | {_f(r.get('wall_s'), fmt='.0f')} |")
-    md += ["", "## Sensitivity\n",
-           f"| factor | value | front at {t_front:g} s (m) | depth peak X1 / X2 / X3 (mm) | "
-           "peak pressure raw / filtered (kPa) | rise time raw / filtered (ms) |",
-           "|---|---|---|---|---|---|"]
-    for r in rows:
-        md.append(f"| {r['factor']} | {_f(r['value'])} | {_f(r.get('front'), fmt='.3f')} | "
-                  + " / ".join(_f(r.get(f"depth_X{i}"), 1e3) for i in (1, 2, 3)) + " | "
-                  f"{_f(r.get('p_raw'), 1e-3)} / {_f(r.get('p_filt'), 1e-3)} | "
-                  f"{_f(r.get('rise_raw'), 1e3)} / {_f(r.get('rise_filt'), 1e3)} |")
-    md += ["", "## Spread per factor\n",
-           "(max - min) over the factor's stable runs (the default run included), relative "
-           "to the default run; – where fewer than two stable runs have the quantity.\n",
-           "| factor | stable / runs | " + " | ".join(METRICS) + " |",
-           "|---|---|" + "---|" * len(METRICS)]
-    for f in dict.fromkeys(r["factor"] for r in rows if r["factor"] != "default"):
-        group = [default] + [r for r in rows if r["factor"] == f]
-        stable = [r for r in group if r["status"] == "stable"]
-        md.append(f"| {f} | {len(stable)} / {len(group)} | "
-                  + " | ".join(_f(spread(stable, default, m), 100, ".1f") + " %"
-                               if spread(stable, default, m) is not None else "–"
-                               for m in METRICS) + " |")
-    if code == "sph":
-        md += ["", _claim_section(rows, default, cases.get(case_name).run.pressure_interval)]
-    atomic_write_text(out / f"stress_{code}.md", "\n".join(md) + "\n")
-    return out / f"stress_{code}.md"
-
-
-def _intro(code: str, case) -> str:
-    if code == "sph":
-        sp, fl = case.sph, case.fluid
-        return (f"One factor at a time around the defaults (c = {sp.sound_speed:g} m/s, cfl = "
-                f"{sp.cfl:g}, mu_max = {fl.viscosity_max:g} Pa s, n = {sp.smoothing_interval}, "
-                f"dx = {sp.dx * 1e3:g} mm) over {case.run.t_end:g} s of flow, every run with "
-                "the implicit viscous scheme: the explicit viscous limit dt <= 0.125 rho h^2 / "
-                "mu_max (1.3e-6 s at mu_max = 1e4 Pa s, dx = 6 mm) would make mu_max = 1e4 "
-                "unaffordable and keep c and the cfl from setting the time step. Verdicts from "
-                "`sph.health` (the criterion that stopped the run). n = 1 is no smoothing. "
-                "Pressures are the obstacle window's maximum, filtered by a "
-                f"{FILTER_WINDOW * 1e3:g} ms moving average; rise time = first contact to "
-                "peak.\n")
-    fo = case.foam
-    return (f"interFoam, one factor at a time around {fo.dx * 1e3:g} mm cells and maxCo = "
-            f"{fo.max_co:g} over {case.run.t_end:g} s (maxCo and maxAlphaCo set together).\n")
-
-
-def _claim_section(rows: list[dict[str, Any]], default: dict[str, Any], sample: float
-                   ) -> str:
-    lines = ["## The paper's claim\n",
-             "Laigle et al. (2007): the peak pressure and its rise time depend neither on c "
-             "over 20-150 m/s nor on the smoothing interval n. Spread as above; the claim "
-             f"holds here when every spread is within {CLAIM_TOL:.0%} (a rise time also when "
-             f"within two pressure samples, {2 * sample * 1e3:g} ms).\n",
-             "| over | stable runs | p raw | p filt | rise raw | rise filt | holds |",
-             "|---|---|---|---|---|---|---|"]
-    for title, pick in (("c in 20-150 m/s", lambda r: r["factor"] == "c"
-                         and 20 <= r["value"] <= 150),
-                        ("n", lambda r: r["factor"] == "n")):
-        group = [default] + [r for r in rows if pick(r)]
-        stable = [r for r in group if r["status"] == "stable"]
-        c = claim(stable, default, sample)
-        holds = ("yes" if c["holds"] else "no") if c["n"] >= 2 else "n/a (under two runs)"
-        lines.append(f"| {title} | {c['n']} / {len(group)} | " + " | ".join(
-            _f(c[m], 100, ".1f") + " %" if c[m] is not None else "–"
-            for m in ("p_raw", "p_filt", "rise_raw", "rise_filt")) + f" | {holds} |")
-    return "\n".join(lines) + "\n"
-
-
 def run_stress(case_name: str, code: str = "sph", quick: bool = False,
                out: Path | None = None, grid: dict[str, list[float]] | None = None,
                base: dict[str, Any] | None = None, workers: int | None = None,
@@ -388,6 +259,7 @@ def run_stress(case_name: str, code: str = "sph", quick: bool = False,
                  "mu_max = 1e4 Pa s unaffordable)" if code == "sph" else ""), flush=True)
     outcomes = run_all(case_name, code, variants, out, workers, processes, progress)
     rows = tabulate(case_name, code, quick, variants, outcomes, out)
+    from .stress_report import write_tables
     return write_tables(out, case_name, code, quick, rows, command or
                         f"compare stress --case {case_name}{' --quick' if quick else ''}",
-                        base_overrides)
+                        base_overrides, front_time(quick, base_overrides))

@@ -4,7 +4,7 @@ import csv
 
 import pytest
 
-from compare import stress
+from compare import stress, stress_report
 from compare.case import CaseError
 from compare.cli import main
 
@@ -47,8 +47,8 @@ def test_plan_varies_one_factor_at_a_time():
     assert labels[0] == "default"
     # the defaults (c = 20, cfl 0.25, mu_max 1e3, n 20, dx 0.01) are the shared default run
     assert "c_20" not in labels and "n_20" not in labels and "dx_0.01" not in labels
-    assert {"c_10", "c_35", "c_150", "cfl_0.1", "cfl_0.6", "mu_max_100", "mu_max_10000",
-            "n_1", "n_10", "n_40", "dx_0.015"} == set(labels[1:])
+    assert {"c_10", "c_35", "c_150", "cfl_0.4", "cfl_0.6", "mu_max_100", "mu_max_10000",
+            "n_1", "n_40", "dx_0.015"} == set(labels[1:])
     by = {v["label"]: v["overrides"] for v in variants}
     assert by["n_40"]["sph.smoothing_interval"] == 40
     assert isinstance(by["n_40"]["sph.smoothing_interval"], int)
@@ -75,17 +75,17 @@ def test_spread_and_claim_on_known_rows():
     rows = [default,
             {"p_raw": 105.0, "p_filt": 52.0, "rise_raw": 1.2e-3, "rise_filt": 2.1e-3},
             {"p_raw": 96.0, "p_filt": None, "rise_raw": 1.1e-3, "rise_filt": 1.9e-3}]
-    assert stress.spread(rows, default, "p_raw") == pytest.approx(0.09)
-    assert stress.spread(rows, default, "p_filt") == pytest.approx(0.04)
-    assert stress.spread([default], default, "p_raw") is None
+    assert stress_report.spread(rows, default, "p_raw") == pytest.approx(0.09)
+    assert stress_report.spread(rows, default, "p_filt") == pytest.approx(0.04)
+    assert stress_report.spread([default], default, "p_raw") is None
     # rise_raw spreads 20 %, but 0.2 ms is within two samples of 0.2 ms: holds
-    c = stress.claim(rows, default, sample=2e-4)
+    c = stress_report.claim(rows, default, sample=2e-4)
     assert c["holds"] and c["n"] == 3 and c["rise_raw"] == pytest.approx(0.2)
     # with 0.05 ms samples it does not
-    assert not stress.claim(rows, default, sample=5e-5)["holds"]
+    assert not stress_report.claim(rows, default, sample=5e-5)["holds"]
     rows[1]["p_raw"] = 130.0
-    assert not stress.claim(rows, default, sample=2e-4)["holds"]
-    assert not stress.claim([default], default, sample=2e-4)["holds"]  # one run shows nothing
+    assert not stress_report.claim(rows, default, sample=2e-4)["holds"]
+    assert not stress_report.claim([default], default, sample=2e-4)["holds"]  # one run shows nothing
 
 
 @pytest.mark.slow
