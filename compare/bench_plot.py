@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from .bench_error import finite  # noqa: E402
 
@@ -29,18 +30,24 @@ def plot_error(res: dict[str, list[dict[str, Any]]], path: Path) -> None:
         drawn = False
         for i, key in enumerate(SHOWN[case]):
             for code, fill in (("sph", True), ("vof", False)):
-                pts = sorted((r["wall_per_sim_s"], r["errors"].get(key)) for r in res[case]
-                             if r.get("ok") and r["code"] == code
-                             and finite(r["errors"].get(key)) and finite(r["wall_per_sim_s"]))
+                # joined coarse to fine: a line follows the resolution, not the timing noise
+                pts = sorted(((-r["dx"], r["wall_per_sim_s"], r["errors"].get(key))
+                              for r in res[case] if r.get("ok") and r["code"] == code
+                              and finite(r["errors"].get(key)) and finite(r["wall_per_sim_s"])))
                 if not pts:
                     continue
-                xs, ys = zip(*pts)
+                _, xs, ys = zip(*pts)
                 ax.plot(xs, ys, marker=markers[i % len(markers)], linestyle="-" if fill else "--",
                         color=f"C{i}", markerfacecolor=f"C{i}" if fill else "none",
                         label=f"{code.upper()} {key}")
+                if i == 0:
+                    for mdx, x, y in pts:
+                        ax.annotate(f"{-1e3 * mdx:.3g} mm", (x, y), textcoords="offset points",
+                                    xytext=(4, -10), fontsize=7)
                 drawn = True
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels overlap on short ranges
         ax.set_xlabel("wall time per simulated second (s/s)")
         ax.set_ylabel("relative error")
         ax.set_title(TITLES[case], fontsize=10)
