@@ -65,6 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a case key, e.g. fluid.yield_stress=50")
     r.add_argument("--force", action="store_true", help="replace an existing result")
     r.add_argument("--resume", action="store_true", help="continue an interrupted run")
+    r.add_argument("--probes", help="with --code sph: evaluate only these probe kinds, "
+                   "comma-separated (front, upstream, sensors, obstacle)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
 
     rep = sub.add_parser("report", help="re-render the report of an existing run folder")
@@ -199,7 +201,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         return cmd_compare(args)
     if args.fresh:
         raise UsageError("--fresh applies to the comparison (no --code)")
+    if args.probes is not None and args.code != "sph":
+        raise UsageError("--probes applies to --code sph")
     case = resolve_case(args)
+    if args.probes is not None:
+        from .sph_adapter import probes_of
+        args.probes = tuple(k.strip() for k in args.probes.split(",") if k.strip())
+        probes_of(case, args.probes)  # an unknown kind: exit 2 before anything is written
     codes = CODES if args.code == "both" else (args.code,)
     root = args.out / _safe_name(case.name)
     for code in codes:
@@ -218,7 +226,8 @@ def _run_codes(args: argparse.Namespace, case: Case, root: Path, codes: tuple[st
         if (root / code / "run.json").exists() and not (args.force or args.resume):
             raise CaseError(f"{root / code} already holds a result (use --force to replace it)")
     for code, runner in zip(codes, runners):
-        meta = runner(case, root / code, progress=not args.quiet, resume=args.resume)
+        extra = {"probes": args.probes} if code == "sph" and args.probes is not None else {}
+        meta = runner(case, root / code, progress=not args.quiet, resume=args.resume, **extra)
         print(f"{code}: {case.name} done in {meta['wall_time_s']:.1f} s -> {root / code}")
     return 0
 

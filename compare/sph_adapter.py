@@ -75,17 +75,28 @@ def scene_of(case: Case) -> Scene:
                  body_force=(gx, gy), t_end=case.run.t_end, name=case.name)
 
 
-def probes_of(case: Case) -> list[Probe]:
+PROBE_KINDS = ("front", "upstream", "sensors", "obstacle")  # what ``--probes`` may name
+
+
+def probes_of(case: Case, only: tuple[str, ...] | None = None) -> list[Probe]:
+    """The case's probes; ``only`` keeps some kinds (``PROBE_KINDS``) and the solver then
+    evaluates nothing else (no window probe: no window code in the step loop)."""
     run_, ob = case.run, case.obstacle
+    kinds = set(PROBE_KINDS if only is None else only)
+    unknown = kinds - set(PROBE_KINDS)
+    if unknown:
+        raise CaseError(f"unknown probe kind {sorted(unknown)[0]!r}; known: "
+                        + ", ".join(PROBE_KINDS))
     solids = ((ob.x, ob.x + ob.thickness),) if case.has_obstacle else ()
-    probes: list[Probe] = [
-        FrontProbe("bed", run_.output_interval, band=FRONT_BAND, solids=solids),
-        SectionProbe("upstream", run_.output_interval, x=0.0, depth_only=True),
-    ]
-    for i, xs in enumerate(case.sensors.x):
+    probes: list[Probe] = []
+    if "front" in kinds:
+        probes.append(FrontProbe("bed", run_.output_interval, band=FRONT_BAND, solids=solids))
+    if "upstream" in kinds:
+        probes.append(SectionProbe("upstream", run_.output_interval, x=0.0, depth_only=True))
+    for i, xs in enumerate(case.sensors.x if "sensors" in kinds else ()):
         probes.append(SectionProbe(f"X{i + 1}", run_.output_interval, x=xs,
                                    band_width=case.sensors.band_width))
-    if ob.enabled:
+    if ob.enabled and "obstacle" in kinds:
         probes.append(WindowProbe("obstacle", run_.pressure_interval, x_face=ob.x,
                                   width=ob.window_width, height=case.window_height))
         # The section at X_obs, as on the VOF side: in a reference flow (h0) its velocity at
@@ -152,25 +163,29 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, old)
 
 
-def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False) -> dict[str, Any]:
+def run_case(case: Case, out: Path, progress: bool = True, resume: bool = False,
+             probes: tuple[str, ...] | None = None) -> dict[str, Any]:
     """Run the SPH side of a case into ``out``; returns the run metadata (also run.json).
 
     The run is written in ``<out>.partial`` and swapped in whole at the end, under a lock
     (:mod:`compare.outdir`): ``out`` holds the old complete result or the new one. A
     checkpoint (``checkpoint.pkl``) is written there every minute of wall time and when the
-    run is interrupted (Ctrl-C, SIGTERM); ``resume=True`` continues from it.
+    run is interrupted (Ctrl-C, SIGTERM); ``resume=True`` continues from it. ``probes``
+    keeps only those probe kinds (``PROBE_KINDS``).
     """
     out = Path(out)
+    probes_of(case, probes)  # a bad probe kind is refused before anything is written
     if resume and outdir.find_partial(out, outdir.RESUME_MARKERS["sph"]) is None:
         raise CaseError(f"nothing to resume in {out}: no checkpoint.pkl")
     with outdir.writing(out, outdir.RESUME_MARKERS["sph"] if resume else None) as work:
-        return _run(case, work, progress, resume)
+        return _run(case, work, progress, resume, probes)
 
 
-def _run(case: Case, out: Path, progress: bool, resume: bool) -> dict[str, Any]:
+def _run(case: Case, out: Path, progress: bool, resume: bool,
+         kinds: tuple[str, ...] | None = None) -> dict[str, Any]:
     solver, entries = _load_checkpoint(out, case) if resume else (None, [])
     scene = solver.scene if solver else scene_of(case)
-    probes = solver.probes if solver else probes_of(case)
+    probes = solver.probes if solver else probes_of(case, kinds)
     out.mkdir(parents=True, exist_ok=True)
     writer = SnapshotWriter(out) if case.run.snapshot_interval > 0 else None
     if writer:

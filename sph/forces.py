@@ -23,6 +23,9 @@ surge tip) would otherwise be sucked through the bed by its own image. Clipping 
 instead detaches a collapsing column from its wall (measured). Pairs whose line of sight crosses a solid obstacle are skipped (a thin wall is thinner than the
 kernel support); only pairs where both ends are flagged near an obstacle are tested. The pairs
 are found once per step (``pair_list``) and every pass reads them.
+
+Every kernel takes the scene's switch word ``scheme`` (``sph.scheme``), a compile-time
+constant in the step loop, and computes only the terms that are on.
 """
 from __future__ import annotations
 
@@ -32,8 +35,9 @@ import numpy as np
 from numba import njit, prange
 
 from .kernel import grad_factor, sigma2d
-from .neighbours import min_image, neighbour_cell
+from .neighbours import min_image
 from .rheology import apparent_viscosity, strain_rate
+from .scheme import DIFFUSION, IMPLICIT, OBSTACLES, STRESS, VARIABLE_MU, VISCOUS
 
 
 @njit(cache=True, inline="always")
@@ -84,62 +88,84 @@ def blocked(a, b, near, anchor, rects):
 MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % compression
 
 
-@njit(cache=True, parallel=True, inline="always")
-def pair_list(nf, x, y, h, grid, cell_of, start, order, near, anchor, rects, nbr, pdx, pdy,
-              pr2, pf, count):
-    """Neighbours of each fluid particle a within the support 2h that it sees (not through an
-    obstacle): ``nbr[a, :count[a]]``, with x_a - x_b (minimum image), r^2 and (dW/dr) / r.
+@njit(cache=True, inline="always")
+def _scan(a, xa, ya, lo, hi, xs, ys, order, period, support2, near, anchor, rects, nbr, pdx,
+          pdy, pf, k, inv_h, kfac, scheme):
+    """Append the neighbours of a among sorted slots lo..hi-1; returns the new count."""
+    kmax = nbr.shape[1]
+    for kk in range(lo, hi):
+        dx = min_image(xa - xs[kk], period)
+        dy = ya - ys[kk]
+        r2 = dx * dx + dy * dy
+        if r2 >= support2 or r2 == 0.0:
+            continue
+        b = order[kk]
+        if scheme & OBSTACLES:
+            if blocked(a, b, near, anchor, rects):
+                continue
+        if k < kmax:
+            nbr[a, k] = b
+            pdx[a, k] = dx
+            pdy[a, k] = dy
+            pf[a, k] = grad_factor(math.sqrt(r2), inv_h, kfac)
+        k += 1
+    return k
 
-    Returns the largest neighbour count (more than ``nbr.shape[1]`` means overflow: the pairs
-    past the end were dropped and the caller must stop).
+
+@njit(cache=True, parallel=True, inline="always")
+def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr, pdx, pdy, pf,
+              count, scheme):
+    """Neighbours of each fluid particle a within the support 2h that it sees (not through an
+    obstacle): ``nbr[a, :count[a]]``, with x_a - x_b (minimum image) and (dW/dr) / r.
+
+    ``xs, ys`` are the coordinates in cell order (``xs[k] = x[order[k]]``): the three cells of
+    a row of the 3 x 3 block are consecutive in that order, so each row is one contiguous scan
+    (a periodic grid wraps the row ends into separate scans). Returns the largest neighbour
+    count (more than ``nbr.shape[1]`` means overflow: pairs past the end were dropped and the
+    caller must stop).
     """
     support2 = 4.0 * h * h
-    period = grid[6]
+    x0, y0, sx, sy = grid[0], grid[1], grid[2], grid[3]
+    ncx, ncy, period = int(grid[4]), int(grid[5]), grid[6]
     inv_h, kfac = 1.0 / h, sigma2d(h) / h
-    has_rects = rects.shape[0] > 0
-    kmax = nbr.shape[1]
     for a in prange(nf):
         xa, ya = x[a], y[a]
+        ix = min(max(int((xa - x0) / sx), 0), ncx - 1)
+        iy = min(max(int((ya - y0) / sy), 0), ncy - 1)
         k = 0
-        ca = cell_of[a]
-        for dj in range(-1, 2):
-            for di in range(-1, 2):
-                c = neighbour_cell(ca, di, dj, grid)
-                if c < 0:
-                    continue
-                for kk in range(start[c], start[c + 1]):
-                    b = order[kk]
-                    if b == a:
-                        continue
-                    dx = min_image(xa - x[b], period)
-                    dy = ya - y[b]
-                    r2 = dx * dx + dy * dy
-                    if r2 >= support2 or r2 == 0.0:
-                        continue
-                    if has_rects and blocked(a, b, near, anchor, rects):
-                        continue
-                    if k < kmax:
-                        nbr[a, k] = b
-                        pdx[a, k] = dx
-                        pdy[a, k] = dy
-                        pr2[a, k] = r2
-                        pf[a, k] = grad_factor(math.sqrt(r2), inv_h, kfac)
-                    k += 1
+        for jy in range(max(iy - 1, 0), min(iy + 2, ncy)):
+            row = jy * ncx
+            if period > 0.0 and (ix == 0 or ix == ncx - 1):
+                for di in range(-1, 2):
+                    c = row + (ix + di) % ncx
+                    k = _scan(a, xa, ya, start[c], start[c + 1], xs, ys, order, period,
+                              support2, near, anchor, rects, nbr, pdx, pdy, pf, k, inv_h, kfac,
+                              scheme)
+            else:
+                c0 = row + max(ix - 1, 0)
+                c1 = row + min(ix + 1, ncx - 1)
+                k = _scan(a, xa, ya, start[c0], start[c1 + 1], xs, ys, order, period, support2,
+                          near, anchor, rects, nbr, pdx, pdy, pf, k, inv_h, kfac, scheme)
         count[a] = k
-    return count.max() if nf > 0 else 0
+    most = 0
+    for a in range(nf):
+        most = max(most, count[a])
+    return most
 
 
 @njit(cache=True, parallel=True, inline="always")
-def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pr2, pf, delta_ch,
-                            eta2, drho, grad, mu, txx, txy, tyy):
+def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pf, delta_ch,
+                            eta2, drho, grad, mu, txx, txy, tyy, scheme):
     """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
 
     ``rheo`` = (K, n, tau_c, mu_max); ``grad`` rows are (du/dx, du/dy, dv/dx, dv/dy).
     ``delta_ch`` = delta h c > 0 adds the density diffusion of Molteni & Colagrossi (2009),
     delta h c sum_b V_b 2 (rho_a - rho_b) (x_ab . grad W) / (r^2 + eta^2), which damps the
     pressure checkerboard that the symmetric pressure gradient cannot see (0: the paper).
-    Returns the largest viscosity found.
+    The gradient is computed only when the viscosity varies or the stress form needs it; a
+    Newtonian fluid's viscosity is K. Returns the largest viscosity found.
     """
+    need_grad = (scheme & VISCOUS) and (scheme & (STRESS | VARIABLE_MU))
     for a in prange(nf):
         ua, va = u[a], v[a]
         dr = 0.0
@@ -152,51 +178,63 @@ def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pr2, p
             wx, wy = pf[a, k] * pdx[a, k], pf[a, k] * pdy[a, k]
             du, dv = ua - u[b], va - v[b]
             dr += m[b] * (du * wx + dv * wy)
-            vb = m[b] / rho[b]
-            if delta_ch > 0.0:
-                r2 = pr2[a, k]
-                dr += delta_ch * vb * 2.0 * (rho[a] - rho[b]) * pf[a, k] * r2 / (r2 + eta2)
-            g00 -= vb * du * wx
-            g01 -= vb * du * wy
-            g10 -= vb * dv * wx
-            g11 -= vb * dv * wy
+            if scheme & DIFFUSION:
+                r2 = pdx[a, k] * pdx[a, k] + pdy[a, k] * pdy[a, k]
+                dr += (delta_ch * m[b] / rho[b] * 2.0 * (rho[a] - rho[b]) * pf[a, k] * r2
+                       / (r2 + eta2))
+            if need_grad:
+                vb = m[b] / rho[b]
+                g00 -= vb * du * wx
+                g01 -= vb * du * wy
+                g10 -= vb * dv * wx
+                g11 -= vb * dv * wy
         drho[a] = dr
-        grad[a, 0] = g00
-        grad[a, 1] = g01
-        grad[a, 2] = g10
-        grad[a, 3] = g11
-        dxx, dxy, dyy = g00, 0.5 * (g01 + g10), g11
-        mua = apparent_viscosity(strain_rate(dxx, dxy, dyy), rheo[0], rheo[1], rheo[2], rheo[3])
-        mu[a] = mua
-        txx[a] = 2.0 * mua * dxx
-        txy[a] = 2.0 * mua * dxy
-        tyy[a] = 2.0 * mua * dyy
+        if scheme & VISCOUS:
+            if need_grad:
+                grad[a, 0] = g00
+                grad[a, 1] = g01
+                grad[a, 2] = g10
+                grad[a, 3] = g11
+            dxx, dxy, dyy = g00, 0.5 * (g01 + g10), g11
+            if scheme & VARIABLE_MU:
+                mua = apparent_viscosity(strain_rate(dxx, dxy, dyy), rheo[0], rheo[1], rheo[2],
+                                         rheo[3])
+            else:
+                mua = rheo[0]
+            mu[a] = mua
+            if scheme & STRESS:
+                txx[a] = 2.0 * mua * dxx
+                txy[a] = 2.0 * mua * dxy
+                tyy[a] = 2.0 * mua * dyy
     mu_big = 0.0
-    for a in range(nf):
-        if mu[a] > mu_big:
-            mu_big = mu[a]
+    if scheme & VISCOUS:
+        for a in range(nf):
+            mu_big = max(mu_big, mu[a])
     return mu_big
 
 
 @njit(cache=True, parallel=True, inline="always")
 def momentum(nf, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy, count, nbr,
-             pdx, pdy, pr2, pf, viscous, laplacian, mu, dudt, dvdt):
+             pdx, pdy, pf, mu, dudt, dvdt, scheme):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).
 
-    ``viscous``: 0 inviscid; 1 viscous stress T in the stress form (the paper's); with
-    ``laplacian`` the viscous force is instead Morris et al.'s (1997) form with variable
-    viscosity, sum_b m_b mu_ab (x_ab . grad W) u_ab / (rho_a rho_b (r^2 + eta^2)), which sees
-    the odd-even velocity modes that the stress form (two first derivatives) leaves undamped.
+    Viscous terms per ``scheme``: with STRESS, the viscous stress T in the stress form (the
+    paper's); otherwise (and not IMPLICIT, where ``implicit`` applies it) Morris et al.'s
+    (1997) form with variable viscosity,
+    sum_b m_b mu_ab (x_ab . grad W) u_ab / (rho_a rho_b (r^2 + eta^2)), which sees the odd-even
+    velocity modes that the stress form (two first derivatives) leaves undamped.
     mu_ab = 4 mu_a mu_b / (mu_a + mu_b), twice the harmonic mean, carries the shear stress
     across a pair as a finite-volume flux would: the arithmetic mean lets a capped plug
     particle (mu_max) drag its sheared neighbour (measured on poiseuille_bingham with n = 1/3:
     L2 error 15.6 % arithmetic, 4.2 % harmonic). ``mu`` holds the viscosity of every particle
     (ghosts: their parent's).
     """
-    stress = viscous and not laplacian
+    stress = (scheme & VISCOUS) and (scheme & STRESS)
+    laplacian = (scheme & VISCOUS) and not (scheme & (STRESS | IMPLICIT))
     for a in prange(nf):
         ua, va, ra = u[a], v[a], rho[a]
-        sxa, sya, sxya = -p[a], -p[a], 0.0
+        pa = p[a]
+        sxa, sya, sxya = -pa, -pa, 0.0
         if stress:
             sxa += txx[a]
             sya += tyy[a]
@@ -205,14 +243,15 @@ def momentum(nf, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy
         ay = 0.0
         for k in range(count[a]):
             b = nbr[a, k]
-            dx, dy, r2, f = pdx[a, k], pdy[a, k], pr2[a, k], pf[a, k]
+            dx, dy, f = pdx[a, k], pdy[a, k], pf[a, k]
             wx, wy = f * dx, f * dy
             rb = rho[b]
-            kab = m[b] / (ra * rb)
+            mb = m[b]
+            kab = mb / (ra * rb)
             vr = (ua - u[b]) * dx + (va - v[b]) * dy
             pb = p[b]
-            if b >= nf and vr < 0.0 and p[a] + pb < 0.0:
-                pb = -p[a]  # a wall does not pull a particle that moves into it
+            if b >= nf and vr < 0.0 and pa + pb < 0.0:
+                pb = -pa  # a wall does not pull a particle that moves into it
             sxx = sxa - pb
             syy = sya - pb
             sxy = sxya
@@ -224,15 +263,17 @@ def momentum(nf, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy
             syy *= kab
             sxy *= kab
             if vr < 0.0:
-                mu_ab = h * vr / (r2 + eta2)
-                pi_ab = -alpha * c_sound * mu_ab / (0.5 * (ra + rb))
-                sxx -= m[b] * pi_ab
-                syy -= m[b] * pi_ab
+                r2 = dx * dx + dy * dy
+                pi_ab = -alpha * c_sound * h * vr / ((r2 + eta2) * 0.5 * (ra + rb))
+                sxx -= mb * pi_ab
+                syy -= mb * pi_ab
             ax += sxx * wx + sxy * wy
             ay += sxy * wx + syy * wy
             if laplacian:
-                mab = 4.0 * mu[a] * mu[b] / (mu[a] + mu[b])
-                lv = m[b] * mab * f * r2 / (ra * rb * (r2 + eta2))
+                r2 = dx * dx + dy * dy
+                musum = mu[a] + mu[b]
+                mab = 4.0 * mu[a] * mu[b] / musum if musum > 0.0 else 0.0
+                lv = kab * mab * f * r2 / (r2 + eta2)
                 ax += lv * (ua - u[b])
                 ay += lv * (va - v[b])
         dudt[a] = ax + gx

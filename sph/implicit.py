@@ -20,7 +20,7 @@ from numba import njit, prange
 
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pr2, pf, col, coef, diag):
+def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pdx, pdy, pf, col, coef, diag):
     """Fill, for each fluid particle a, ``col[a, :]`` (fluid index, -1 past the end), the
     off-diagonal weights ``coef`` (dt |k_ab| s_b) and ``diag`` (1 + dt sum |k_ab|, own mirror
     folded in), from the step's pair list (see ``forces.pair_list``)."""
@@ -30,7 +30,7 @@ def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pr2, pf, col, c
         k = 0
         for q in range(count[a]):
             b = nbr[a, q]
-            r2 = pr2[a, q]
+            r2 = pdx[a, q] * pdx[a, q] + pdy[a, q] * pdy[a, q]
             mab = 4.0 * mu[a] * mu[b] / (mu[a] + mu[b])
             w = -dt * m[b] * mab * pf[a, q] * r2 / (ra * rho[b] * (r2 + eta2))
             d += w
@@ -61,48 +61,49 @@ def _apply(col, coef, diag, x, out):
         out[a] = acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, parallel=True, inline="always")
 def _pcg(col, coef, diag, b, x, tol, max_iter):
     """Jacobi-preconditioned conjugate gradients for A x = b, x holding the first guess.
 
     A is symmetric positive definite: the pair weights are symmetric, and a ghost's weight
     equals that of the mirror pair. Stops when every residual, scaled by its diagonal, is
-    below ``tol``. Returns the iterations.
+    below ``tol``. Returns the iterations. The vector updates and dot products are parallel
+    loops too (a serial tail would cap the speed-up of two threads).
     """
     n = b.shape[0]
     r, z, p, ap = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     _apply(col, coef, diag, x, ap)
     rz = 0.0
-    for a in range(n):
+    for a in prange(n):
         r[a] = b[a] - ap[a]
         z[a] = r[a] / diag[a]
         p[a] = z[a]
         rz += r[a] * z[a]
     for it in range(max_iter):
         worst = 0.0
-        for a in range(n):
+        for a in prange(n):
             worst = max(worst, abs(z[a]))
         if worst < tol:
             return it
         _apply(col, coef, diag, p, ap)
         pap = 0.0
-        for a in range(n):
+        for a in prange(n):
             pap += p[a] * ap[a]
         alpha = rz / pap
         rz_new = 0.0
-        for a in range(n):
+        for a in prange(n):
             x[a] += alpha * p[a]
             r[a] -= alpha * ap[a]
             z[a] = r[a] / diag[a]
             rz_new += r[a] * z[a]
         beta = rz_new / rz
         rz = rz_new
-        for a in range(n):
+        for a in prange(n):
             p[a] = z[a] + beta * p[a]
     return max_iter
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, parallel=True, inline="always")
 def solve(u_star, v_star, col, coef, diag, u, v, tol, max_iter):
     """Solve the viscous system for (u, v) from (u*, v*), starting from u*; the tolerance is
     relative to the largest speed. Returns the larger iteration count of the two."""

@@ -158,35 +158,71 @@ class SectionProbe(Probe):
                 (s.t, "kinetic_energy", n, ke)]
 
 
+@njit(cache=True)
+def window_sample(t, nf, x, y, p, m, rho, h, grid, start, order, win, out):
+    """One window sample into ``out[win[6]]`` (t, pressure max, mean, force, particles inside)
+    and the next sample time into ``win[4]``; ``win`` = (x_face, width, height, interval,
+    next time, point spacing, samples). Compiled, so the step loop samples without leaving.
+    """
+    x_face, width, height, dy = win[0], win[1], win[2], win[5]
+    pmax, psum, inside = -np.inf, 0.0, 0
+    for i in range(nf):
+        if x_face - width <= x[i] <= x_face and y[i] <= height:
+            pmax = max(pmax, p[i])
+            psum += p[i]
+            inside += 1
+    npt = int(math.ceil(height / dy))
+    ys = (np.arange(npt) + 0.5) * dy
+    ys = ys[ys < height]
+    sums = interpolate(np.full(ys.shape[0], x_face), ys, x, y, m, rho, p.reshape((1, -1)), h,
+                       grid, start, order)
+    row = int(win[6])
+    out[row, 0] = t
+    out[row, 1] = pmax if inside else 0.0
+    out[row, 2] = psum / inside if inside else 0.0
+    out[row, 3] = sums[:, 1].sum() * dy
+    out[row, 4] = inside
+    win[6] += 1
+    win[4] = (math.floor(t / win[3] + 1e-9) + 1.0) * win[3]
+
+
 @dataclass
 class WindowProbe(Probe):
+    """Gauge pressure in the window [x_face - width, x_face] x [0, height] and the force on
+    the face. The solver samples it inside the step loop (``window_sample``) and hands the
+    samples to ``ingest``; ``sample`` gives the same rows from a ``State``."""
+
     x_face: float = 1.0
     width: float = 0.012
     height: float = 0.05
     first_contact: float | None = None
     _impulse: float = 0.0
     _last: tuple[float, float] | None = None
-    _ys: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def spec(self, dx: float) -> np.ndarray:
+        """The ``win`` array of ``window_sample`` (first sample due at t = 0)."""
+        return np.array([self.x_face, self.width, self.height, self.interval, 0.0, dx / 4, 0.0])
 
     def sample(self, s: State) -> list[Row]:
-        xf, yf, pf = s.x[: s.nf], s.y[: s.nf], s.p[: s.nf]
-        inside = (xf >= self.x_face - self.width) & (xf <= self.x_face) & (yf <= self.height)
+        win = self.spec(s.dx)
+        out = np.zeros((1, 5))
+        window_sample(s.t, s.nf, s.x, s.y, s.p, s.m, s.rho, s.h, s.grid, s.start, s.order,
+                      win, out)
+        return self.ingest(out)
+
+    def ingest(self, samples: np.ndarray) -> list[Row]:
+        """Rows of the samples (t, pmax, pmean, force, inside), with the impulse (trapezoidal
+        time integral of the force) and the first contact."""
         rows: list[Row] = []
-        if inside.any():
-            pmax, pmean = float(pf[inside].max()), float(pf[inside].mean())
-            if self.first_contact is None:
-                self.first_contact = s.t
-                rows.append((s.t, "first_contact", self.name, s.t))
-        else:
-            pmax = pmean = 0.0
-        dy = s.dx / 4
-        ys = (np.arange(int(math.ceil(self.height / dy))) + 0.5) * dy
-        ys = ys[ys < self.height]
-        sums = s.kernel_sums(np.full_like(ys, self.x_face), ys, s.p)
-        force = float(sums[:, 1].sum() * dy)
-        if self._last is not None:
-            self._impulse += 0.5 * (force + self._last[1]) * (s.t - self._last[0])
-        self._last = (s.t, force)
         n = self.name
-        return rows + [(s.t, "pressure_max", n, pmax), (s.t, "pressure_mean", n, pmean),
-                       (s.t, "force", n, force), (s.t, "impulse", n, self._impulse)]
+        for t, pmax, pmean, force, inside in samples:
+            t = float(t)
+            if inside and self.first_contact is None:
+                self.first_contact = t
+                rows.append((t, "first_contact", n, t))
+            if self._last is not None:
+                self._impulse += 0.5 * (force + self._last[1]) * (t - self._last[0])
+            self._last = (t, float(force))
+            rows += [(t, "pressure_max", n, float(pmax)), (t, "pressure_mean", n, float(pmean)),
+                     (t, "force", n, float(force)), (t, "impulse", n, self._impulse)]
+        return rows

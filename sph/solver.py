@@ -15,8 +15,9 @@ from typing import Callable
 import numba
 import numpy as np
 
+from . import scheme as sw
 from . import stepper as st
-from .probes import Probe, Row, State
+from .probes import Probe, Row, State, WindowProbe
 from .scene import Scene
 
 CHUNK = 2000  # steps per compiled call between progress checks
@@ -56,7 +57,8 @@ class RunResult:
 class Solver:
     """Advance a scene in time, sampling probes; see the module docstring."""
 
-    def __init__(self, scene: Scene, probes: list[Probe], threads: int = 0):
+    def __init__(self, scene: Scene, probes: list[Probe], threads: int = 0,
+                 general: bool = False):
         self.scene = scene
         self.probes = probes
         num, d = scene.numerics, scene.domain
@@ -70,16 +72,27 @@ class Solver:
                              scene.body_force[1], num.cfl, num.force_factor, num.viscous_factor,
                              d.length, d.height, d.length if d.periodic else 0.0,
                              float(num.smoothing_interval), num.density_diffusion])
-        laplacian = viscous and num.viscous_operator == "laplacian"
-        self.flg = np.array([viscous, laplacian, d.upstream_wall, d.downstream_wall,
-                             d.top_wall, d.outflow, laplacian and num.viscous_scheme == "implicit"],
+        self.flg = np.array([d.upstream_wall, d.downstream_wall, d.top_wall, d.outflow],
                             dtype=np.int64)
+        # the obstacle-window probe is sampled inside the step loop (it is due every few steps)
+        self.window = next((p for p in probes if isinstance(p, WindowProbe)), None)
+        self.win = self.window.spec(num.dx) if self.window else np.zeros(7)
+        self.wbuf = np.zeros((st.WINDOW_ROWS if self.window else 1, 5))
+        self.scheme = sw.switches(
+            viscous=viscous, stress=num.viscous_operator == "stress",
+            implicit=num.viscous_scheme == "implicit",
+            variable_mu=not scene.rheology.is_newtonian, obstacles=len(d.obstacles) > 0,
+            diffusion=num.density_diffusion > 0.0, window=self.window is not None)
+        if general:
+            self.scheme |= sw.GENERAL
         if threads:
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         self.x, self.y = scene.x.astype(float).copy(), scene.y.astype(float).copy()
         self.u, self.v = scene.u.astype(float).copy(), scene.v.astype(float).copy()
         self.rho, self.m = scene.rho.astype(float).copy(), scene.mass.astype(float).copy()
         self.rho_acc = np.zeros_like(self.rho)
+        self.work = st.work_arrays(len(self.x))
+        self.rows: list[Row] = []
         self.cnt = np.zeros(8, dtype=np.int64)
         self.acc = np.array([0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0])
         self.mass_out = 0.0
@@ -87,6 +100,16 @@ class Solver:
         self.mu = np.zeros_like(self.x)
         from .health import Monitor  # here: health imports SimulationError from this module
         self.health: Monitor | None = Monitor.for_scene(scene)  # None: no blow-up checks
+
+    def __getstate__(self) -> dict:
+        """Checkpoints leave out the work arrays (rewritten by every step before use)."""
+        state = dict(self.__dict__)
+        state["work"] = None
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.work = st.work_arrays(len(self.x))
 
     @property
     def t(self) -> float:
@@ -102,10 +125,10 @@ class Solver:
     def state(self) -> State:
         """The current state with ghosts and cells, for probes (applies the pending density
         update, which the next step then skips)."""
-        out = st.rates(*self._arrays(), self.prm, self.flg, self.rheo, *self.walls, self.cnt,
-                       self.acc)
+        out = st.state_now(*self._arrays(), self.prm, self.rheo, *self.walls, self.cnt,
+                           self.acc, self.work, self.scheme)
         X, Y, U, V, R, P, M, grid, start, order = out[:10]
-        self.mu = out[13][: len(self.x)].copy()
+        self.mu = out[10][: len(self.x)].copy() if len(out[10]) else np.zeros(len(self.x))
         return State(self.t, len(self.x), X, Y, U, V, R, P, M, self.h, self.scene.numerics.dx,
                      grid, start, order)
 
@@ -115,7 +138,9 @@ class Solver:
             before = self.steps
             reason, ng = st.run_steps(*self._arrays(), self.prm, self.flg, self.rheo,
                                       *self.walls, self.cnt, self.acc, t_stop,
-                                      self.scene.t_end, max_steps)
+                                      self.scene.t_end, max_steps, self.work, self.win,
+                                      self.wbuf, self.scheme)
+            self._drain_window()
             max_steps -= self.steps - before
             self.ghosts_last = ng
             if getattr(self, "health", None) is not None:  # raises health.BlowUp
@@ -125,6 +150,13 @@ class Solver:
                                       f"{self.steps}, t = {self.t:.6g} s")
             if reason == st.OUTFLOW_CROSSED:
                 self._remove(self.x > self.scene.domain.length)
+
+    def _drain_window(self) -> None:
+        """Rows of the window samples taken inside the step loop."""
+        k = int(self.win[st.W_COUNT])
+        if k:
+            self.rows.extend(self.window.ingest(self.wbuf[:k]))
+            self.win[st.W_COUNT] = 0
 
     def _remove(self, gone: np.ndarray) -> None:
         self.mass_out += float(self.m[gone].sum())
@@ -145,8 +177,7 @@ class Solver:
         """
         sc = self.scene
         eps = 1e-9
-        if not hasattr(self, "rows"):  # a fresh run; a resumed one keeps its loop state
-            self.rows: list[Row] = []
+        if not hasattr(self, "next_probe"):  # a fresh run; a resumed one keeps its loop state
             self.next_probe = [0.0 for _ in self.probes]
             self.next_snap = 0.0 if snapshot_interval > 0 else math.inf
             self.mass0 = float(self.m.sum())
@@ -155,9 +186,10 @@ class Solver:
         last_report = last_checkpoint = t0
         try:
             while True:
-                due = [i for i, pr in enumerate(self.probes)
-                       if self.t >= self.next_probe[i] - eps]
                 finished = self.t >= sc.t_end - eps
+                due = [i for i, pr in enumerate(self.probes)
+                       if self.t >= self.next_probe[i] - eps
+                       and (pr is not self.window or finished)]
                 snap_due = snapshot is not None and (self.t >= self.next_snap - eps or finished)
                 if due or snap_due or finished:
                     state = self.state()
@@ -172,8 +204,8 @@ class Solver:
                             * snapshot_interval
                 if finished:
                     break
-                self.advance_to(min(min(self.next_probe, default=sc.t_end), self.next_snap,
-                                    sc.t_end))
+                stops = [t for pr, t in zip(self.probes, self.next_probe) if pr is not self.window]
+                self.advance_to(min(min(stops, default=sc.t_end), self.next_snap, sc.t_end))
                 if len(self.x) == 0:
                     raise SimulationError(f"no fluid particle left at t = {self.t:.6g} s")
                 now = time.perf_counter()
@@ -201,7 +233,8 @@ class Solver:
                          float(self.acc[st.FSTEPS]), self.ghosts_last, limit_steps, self.mass0,
                          self.mass_out, int(self.cnt[st.CLAMPS]), float(self.acc[st.DTMIN]),
                          float(self.acc[st.DTMAX]),
-                         {"viscous_solver_iterations": int(self.cnt[st.ITERS]),
+                         {"switches": sw.describe(self.scheme),
+                          "viscous_solver_iterations": int(self.cnt[st.ITERS]),
                           "viscous_solves_capped": int(self.cnt[st.CAPPED])})
 
 

@@ -19,26 +19,34 @@ forward Euler for the acoustic waves, which grows without bound):
 the state stops being finite, or once past ``t_stop``, when probes are due: they are sampled at
 the end of the step that reaches their time, so no step is shortened for them.
 
+The scene's switch word ``scheme`` (``sph.scheme``) is made a numba literal, so each scene
+runs a variant compiled for the terms it has. Work arrays (pair list, per-particle rates,
+the implicit system) are allocated once by the caller (``work_arrays``) and reused by every
+step. With the WINDOW switch, the obstacle-window probe is sampled inside the loop at its
+interval (it is due every two or three steps) into a buffer that the caller drains.
+
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
 viscous_factor, length, height, period, smoothing_interval, density diffusion delta.
-Flags (``flg``): viscous, laplacian, upstream wall, downstream wall, top wall, outflow,
-implicit viscosity (see ``implicit``).
+Flags (``flg``): upstream wall, downstream wall, top wall, outflow (runtime: cheap tests in
+the guard).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit
+from numba import literally, njit
 
 from .forces import MAX_PAIRS, continuity_and_gradient, momentum, pair_list
 from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress
 from .implicit import solve, viscous_system
 from .neighbours import build_cells
+from .probes import window_sample
+from .scheme import IMPLICIT, OBSTACLES, STRESS, VISCOUS, WINDOW
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA = \
     range(16)
-VISCOUS, LAPLACIAN, UPSTREAM, DOWNSTREAM, TOP, OUTFLOW, IMPLICIT = range(7)
+UPSTREAM, DOWNSTREAM, TOP, OUTFLOW = range(4)
 # counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound,
 # implicit-solve iterations (sum), solves that hit the iteration cap
 STEPS, SINCE, CLAMPS, LIM0, ITERS, CAPPED = 0, 1, 2, 3, 6, 7
@@ -46,7 +54,11 @@ SOLVE_TOL, SOLVE_MAX = 1e-6, 500  # residual / diagonal, relative to the largest
 # float accumulators (``acc``): t, dt_last (0 once applied to the density), particle-steps,
 # fluid particle-steps, dt_min, dt_max, the last dt (for the log)
 T, DT_LAST, PSTEPS, FSTEPS, DTMIN, DTMAX, DT_LOG = range(7)
-DONE, OUTFLOW_CROSSED, NOT_FINITE = 0, 1, 2
+DONE, OUTFLOW_CROSSED, NOT_FINITE, WINDOW_FULL = 0, 1, 2, 3
+# window probe (``win``): x_face, width, height, interval, next time, point spacing, samples
+# in the buffer; buffer rows (``wbuf``): t, pressure max, mean, force, particles inside
+W_FACE, W_WIDTH, W_HEIGHT, W_EVERY, W_NEXT, W_DY, W_COUNT = range(7)
+WINDOW_ROWS = 512
 LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in ``cnt`` order
 
 
@@ -75,9 +87,21 @@ def near_flags(anchor, rects, reach):
     return out
 
 
+def work_arrays(nf: int) -> tuple:
+    """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
+    pair list (count, nbr, x_ab, y_ab, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
+    accelerations, and the implicit system (columns, weights, diagonal)."""
+    shape = (nf, MAX_PAIRS)
+    return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32), np.zeros(shape),
+            np.zeros(shape), np.zeros(shape), np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)),
+            np.zeros(nf), np.zeros(nf), np.zeros(shape, dtype=np.int32), np.zeros(shape),
+            np.zeros(nf))
+
+
 @njit(cache=True)
-def neighbourhood(x, y, u, v, rho, m, prm, segments, concave, convex, rects):
-    """Ghosts and combined arrays (fluid first), cell lists, obstacle pair-test data."""
+def neighbourhood(x, y, u, v, rho, m, prm, segments, concave, convex, rects, scheme):
+    """Ghosts and combined arrays (fluid first), cell lists and the coordinates in cell order,
+    obstacle pair-test data (only with obstacles)."""
     nf = x.shape[0]
     support = 2.0 * prm[H]
     ng = count_and_fill_ghosts(x, y, nf, segments, concave, convex, support,
@@ -94,16 +118,20 @@ def neighbourhood(x, y, u, v, rho, m, prm, segments, concave, convex, rects):
     ghost_state(gh, nf, X, Y, U, V, R, P, M, prm[GX], prm[GY], prm[RHO0], prm[P0], c2)
     grid = make_grid(X, Y, support, prm[PERIOD])
     cell_of, start, order = build_cells(X, Y, n, grid)
-    anchor = np.zeros((n, 2))
-    if rects.shape[0] > 0:
+    xs, ys = np.empty(n), np.empty(n)
+    for k in range(n):
+        xs[k], ys[k] = X[order[k]], Y[order[k]]
+    if scheme & OBSTACLES:
+        anchor = np.zeros((n, 2))
         for i in range(nf):
             anchor[i, 0], anchor[i, 1] = x[i], y[i]
         for k in range(ng):
             anchor[nf + k, 0], anchor[nf + k, 1] = gh[k, 7], gh[k, 8]
         near = near_flags(anchor, rects, support)
     else:
-        near = np.zeros(n, dtype=np.int8)
-    return gh, X, Y, U, V, R, P, M, grid, cell_of, start, order, anchor, near
+        anchor = np.zeros((0, 2))
+        near = np.zeros(0, dtype=np.int8)
+    return gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near
 
 
 @njit(cache=True)
@@ -128,26 +156,23 @@ def update_density(rho, rho_acc, drho, prm, cnt, acc):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
-          cnt, acc):
+def rates(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt, acc,
+          work, scheme):
     """Steps 1-2: neighbourhood, pass 1, density update; fresh pressures of all particles."""
-    gh, X, Y, U, V, R, P, M, grid, cell_of, start, order, anchor, near = neighbourhood(
-        x, y, u, v, rho, m, prm, segments, concave, convex, rects)
+    gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near = neighbourhood(
+        x, y, u, v, rho, m, prm, segments, concave, convex, rects, scheme)
+    count, nbr, pdx, pdy, pf, drho, mu, grad = work[:8]
     nf, n = x.shape[0], X.shape[0]
-    nbr = np.empty((nf, MAX_PAIRS), dtype=np.int64)
-    pdx, pdy, pr2, pf = (np.empty((nf, MAX_PAIRS)), np.empty((nf, MAX_PAIRS)),
-                         np.empty((nf, MAX_PAIRS)), np.empty((nf, MAX_PAIRS)))
-    count = np.empty(nf, dtype=np.int64)
-    most = pair_list(nf, X, Y, prm[H], grid, cell_of, start, order, near, anchor, rects, nbr,
-                     pdx, pdy, pr2, pf, count)
+    most = pair_list(nf, X, Y, prm[H], grid, start, order, xs, ys, near, anchor, rects, nbr,
+                     pdx, pdy, pf, count, scheme)
     if most > MAX_PAIRS:
         raise RuntimeError("a particle has more neighbours than the pair list holds "
                            "(compressed far beyond the weakly compressible range)")
-    drho, mu, grad = np.empty(nf), np.zeros(nf), np.empty((nf, 4))
-    txx, txy, tyy = np.zeros(n), np.zeros(n), np.zeros(n)
-    mu_big = continuity_and_gradient(nf, U, V, R, M, rheo, count, nbr, pdx, pdy, pr2, pf,
+    nt = n if scheme & STRESS else 0
+    txx, txy, tyy = np.zeros(nt), np.zeros(nt), np.zeros(nt)
+    mu_big = continuity_and_gradient(nf, U, V, R, M, rheo, count, nbr, pdx, pdy, pf,
                                      prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho, grad, mu,
-                                     txx, txy, tyy)
+                                     txx, txy, tyy, scheme)
     if acc[DT_LAST] > 0.0:
         update_density(rho, rho_acc, drho, prm, cnt, acc)
         c2 = prm[C] * prm[C]
@@ -155,19 +180,30 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex
             R[i] = rho[i]
             P[i] = prm[P0] + c2 * (rho[i] - prm[RHO0])
         ghost_state(gh, nf, X, Y, U, V, R, P, M, prm[GX], prm[GY], prm[RHO0], prm[P0], c2)
-    mu_all = np.empty(n)
-    for i in range(nf):
-        mu_all[i] = mu[i]
-    for k in range(gh.shape[0]):
-        mu_all[nf + k] = mu[int(gh[k, 2])]
-    if flg[VISCOUS] and not flg[LAPLACIAN]:
+    nm = n if scheme & VISCOUS else 0
+    mu_all = np.zeros(nm)
+    if scheme & VISCOUS:
+        for i in range(nf):
+            mu_all[i] = mu[i]
+        for k in range(gh.shape[0]):
+            mu_all[nf + k] = mu[int(gh[k, 2])]
+    if scheme & STRESS:
         ghost_stress(gh, nf, grad, mu, txx, txy, tyy)
-    return X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, \
-        tyy, mu_big, gh, (count, nbr, pdx, pdy, pr2, pf)
+    return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh
 
 
-@njit(cache=True)
-def clamp(x, y, u, v, prm, flg, rects):
+@njit(cache=True, parallel=True)
+def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt,
+              acc, work, scheme):
+    """``rates`` on its own, for probes between calls of ``run_steps`` (the pending density
+    update is applied, and the next step then skips it). Not specialised (one compile for
+    every scene: it runs once per probe interval, not per step)."""
+    return rates(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt,
+                 acc, work, scheme)
+
+
+@njit(cache=True, inline="always")
+def clamp(x, y, u, v, prm, flg, rects, scheme):
     """Push particles that crossed a wall or entered an obstacle back out; returns the count."""
     length, height = prm[LENGTH], prm[HEIGHT]
     n = 0
@@ -189,7 +225,8 @@ def clamp(x, y, u, v, prm, flg, rects):
             x[i] = 2 * length - x[i]
             u[i] = min(u[i], 0.0)
             moved = True
-        for k in range(rects.shape[0]):
+        nr = rects.shape[0] if scheme & OBSTACLES else 0
+        for k in range(nr):
             x0, y0, x1, y1 = rects[k, 0], rects[k, 1], rects[k, 2], rects[k, 3]
             if x0 < x[i] < x1 and y0 < y[i] < y1:
                 d_up, d_down, d_top = x[i] - x0, x1 - x[i], y1 - y[i]
@@ -208,44 +245,45 @@ def clamp(x, y, u, v, prm, flg, rects):
     return n
 
 
-@njit(cache=True)
-def time_step(speed_max, accel_max, mu_big, rho_min, prm, viscous):
+@njit(cache=True, inline="always")
+def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
     """min(cfl h / (c + |u|max), f sqrt(h / |a|max), f_nu rho h^2 / mu); binding index.
 
     The explicit limits of weakly compressible SPH (Monaghan 1992; Morris et al. 1997); the
-    viscous one is skipped when it cannot bind (inviscid, or the implicit viscous scheme).
+    viscous one is computed only where it can bind (viscous, explicit scheme).
     """
     h = prm[H]
     dt = prm[CFL] * h / (prm[C] + speed_max)
-    k = 0
+    lim_k = 0
     if accel_max > 0.0:
         d = prm[FF] * math.sqrt(h / accel_max)
         if d < dt:
-            dt, k = d, 1
-    if viscous and mu_big > 0.0:
-        d = prm[VF] * rho_min * h * h / mu_big
-        if d < dt:
-            dt, k = d, 2
-    return dt, k
+            dt, lim_k = d, 1
+    if (scheme & VISCOUS) and not (scheme & IMPLICIT):
+        if mu_big > 0.0:
+            d = prm[VF] * rho_min * h * h / mu_big
+            if d < dt:
+                dt, lim_k = d, 2
+    return dt, lim_k
 
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_solve(nf, R, M, mu_all, gh, dt, prm, count, nbr, pr2, pf, u, v):
+def viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v):
     """Backward-Euler viscous correction of (u, v) in place; returns the solver iterations."""
-    col = np.empty((nf, MAX_PAIRS), dtype=np.int64)
-    cf = np.empty((nf, MAX_PAIRS))
-    diag = np.empty(nf)
-    viscous_system(nf, R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pr2, pf, col, cf, diag)
+    count, nbr, pdx, pdy, pf = work[:5]
+    col, cf, diag = work[10:13]
+    viscous_system(nf, R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pdx, pdy, pf, col, cf, diag)
     u_star, v_star = u.copy(), v.copy()
     return solve(u_star, v_star, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX)
 
 
 @njit(cache=True, parallel=True)
 def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
-              cnt, acc, t_stop, t_cut, max_steps):
+              cnt, acc, t_stop, t_cut, max_steps, work, win, wbuf, scheme):
     """Advance until the first step that ends at or after ``t_stop`` (probes then read the state
-    at that step's time), ``max_steps`` steps, an outflow crossing or a non-finite state; the
-    step that would pass ``t_cut`` (the end of the run) is shortened to end on it.
+    at that step's time), ``max_steps`` steps, an outflow crossing, a non-finite state or a
+    full window buffer; the step that would pass ``t_cut`` (the end of the run) is shortened
+    to end on it.
 
     Local names here must not repeat those of the inlined callees (``k``, ``it``, ...): numba's
     inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
@@ -253,21 +291,25 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
 
     Returns (reason, number of ghosts at the last step).
     """
+    literally(scheme)
     nf = x.shape[0]
     ng_last = 0
-    implicit = flg[IMPLICIT] != 0
+    implicit = (scheme & IMPLICIT) != 0
+    count, nbr, pdx, pdy, pf = work[:5]
+    dudt, dvdt = work[8], work[9]
     for _step in range(max_steps):
-        X, Y, U, V, R, P, M, grid, start, order, cell_of, anchor, near, mu_all, txx, txy, tyy, \
-            mu_big, gh, pairs = rates(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave,
-                           convex, rects, cnt, acc)
+        X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh = rates(
+            x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt, acc,
+            work, scheme)
         n_all = X.shape[0]
         ng_last = n_all - nf
-        dudt, dvdt = np.empty(nf), np.empty(nf)
-        count, nbr, pdx, pdy, pr2, pf = pairs
+        if scheme & WINDOW:
+            if acc[T] >= win[W_NEXT] - 1e-9:
+                if win[W_COUNT] >= wbuf.shape[0]:
+                    return WINDOW_FULL, ng_last
+                window_sample(acc[T], nf, X, Y, P, M, R, prm[H], grid, start, order, win, wbuf)
         momentum(nf, U, V, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA], prm[ETA2],
-                 prm[GX], prm[GY], count, nbr, pdx, pdy, pr2, pf,
-                 flg[VISCOUS] != 0 and not implicit, flg[LAPLACIAN] != 0 and not implicit,
-                 mu_all, dudt, dvdt)
+                 prm[GX], prm[GY], count, nbr, pdx, pdy, pf, mu_all, dudt, dvdt, scheme)
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
@@ -277,8 +319,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             rho_min = min(rho_min, rho[i])
         if not (math.isfinite(speed2) and math.isfinite(accel2)):
             return NOT_FINITE, ng_last
-        dt, lim = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm,
-                          flg[VISCOUS] != 0 and not implicit)
+        dt, lim = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm, scheme)
         last = False
         if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
             dt = t_cut - acc[T]
@@ -287,7 +328,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
-            n_its = viscous_solve(nf, R, M, mu_all, gh, dt, prm, count, nbr, pr2, pf, u, v)
+            n_its = viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v)
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1
@@ -304,7 +345,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             cnt[LIM0 + lim] += 1
             acc[DT_LOG] = dt
         cnt[STEPS] += 1
-        cnt[CLAMPS] += clamp(x, y, u, v, prm, flg, rects)
+        cnt[CLAMPS] += clamp(x, y, u, v, prm, flg, rects, scheme)
         crossed = False
         if prm[PERIOD] > 0.0:
             for i in range(nf):

@@ -1,0 +1,56 @@
+"""Compile-time switches of the step loop: each scene runs a kernel built for what it needs.
+
+``stepper.run_steps`` takes the switches as one integer, forced to a numba literal
+(``numba.literally``), so numba compiles (and caches) one variant of the whole step per set of
+switches and LLVM drops the branches that are off: an inviscid fluid never computes a velocity
+gradient or a viscous force, a Newtonian one never evaluates the apparent viscosity, a scene
+without obstacles never tests pairs against them, and the viscous time-step limit is only
+computed where it can bind (explicit viscous scheme).
+
+=============  ===========================================================================
+bit            the step computes
+=============  ===========================================================================
+VISCOUS        a viscous force (Morris et al. 1997 Laplacian, or the stress form)
+STRESS         the paper's stress form T = 2 mu D and its divergence (needs grad u)
+IMPLICIT       the viscous force by backward Euler (``implicit``), no viscous dt limit
+VARIABLE_MU    the apparent viscosity from the strain rate (Bingham, Herschel-Bulkley)
+OBSTACLES      pair tests and guards against solid obstacles
+DIFFUSION      the delta-SPH density diffusion (Molteni & Colagrossi 2009)
+WINDOW         the obstacle-window pressure probe, sampled inside the loop
+=============  ===========================================================================
+"""
+from __future__ import annotations
+
+VISCOUS, STRESS, IMPLICIT, VARIABLE_MU, OBSTACLES, DIFFUSION, WINDOW = (1 << k for k in range(7))
+NAMES = ("viscous", "stress", "implicit", "variable_mu", "obstacles", "diffusion", "window")
+# the unspecialised path: every term that is a no-op when its parameter is zero is computed
+# anyway (a viscosity law returning a constant, zero obstacles, zero diffusion); a benchmark
+# baseline, and a check that specialising changes no result
+GENERAL = VISCOUS | VARIABLE_MU | OBSTACLES | DIFFUSION
+
+
+def switches(viscous: bool, stress: bool, implicit: bool, variable_mu: bool, obstacles: bool,
+             diffusion: bool, window: bool) -> int:
+    """The switch word of a scene; terms that cannot apply are dropped (a stress form or a
+    variable viscosity without viscosity, the implicit scheme without the Laplacian form)."""
+    bits = 0
+    if viscous:
+        bits |= VISCOUS
+        if stress:
+            bits |= STRESS
+        elif implicit:
+            bits |= IMPLICIT
+        if variable_mu:
+            bits |= VARIABLE_MU
+    if obstacles:
+        bits |= OBSTACLES
+    if diffusion:
+        bits |= DIFFUSION
+    if window:
+        bits |= WINDOW
+    return bits
+
+
+def describe(bits: int) -> list[str]:
+    """Names of the switches that are on (for run.json)."""
+    return [name for k, name in enumerate(NAMES) if bits & (1 << k)]

@@ -1,0 +1,88 @@
+"""Scene specialisation (sph.scheme): each scene's switch word, the same results as the general
+path, probes that are not requested are not evaluated, and the window probe sampled inside the
+step loop agrees with a direct evaluation."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from compare import cases
+from compare.case import CaseError
+from compare.sph_adapter import probes_of, scene_of
+from sph import scheme as sw
+from sph.probes import FrontProbe, WindowProbe
+from sph.solver import Solver
+
+
+def _solver(name: str, overrides: dict, only=None, general: bool = False) -> Solver:
+    case = cases.get(name, {"sph.threads": 1, "run.snapshot_interval": 0.0, **overrides})
+    return Solver(scene_of(case), probes_of(case, only), threads=1, general=general)
+
+
+def test_switches_drop_terms_that_cannot_apply():
+    assert sw.switches(False, True, True, True, False, False, False) == 0
+    assert sw.switches(True, False, False, False, False, False, False) == sw.VISCOUS
+    assert sw.switches(True, False, True, True, True, False, True) == (
+        sw.VISCOUS | sw.IMPLICIT | sw.VARIABLE_MU | sw.OBSTACLES | sw.WINDOW)
+    # the implicit scheme exists for the Laplacian form only
+    assert sw.switches(True, True, True, False, False, False, False) == sw.VISCOUS | sw.STRESS
+    assert sw.describe(sw.VISCOUS | sw.WINDOW) == ["viscous", "window"]
+
+
+def test_scene_switches():
+    water = _solver("dambreak_water", {"run.t_end": 0.01})
+    assert water.scheme == sw.VISCOUS  # Newtonian: no apparent viscosity, no obstacle, no window
+    flume = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.01,
+                                   "sph.viscous_scheme": "implicit"})
+    assert flume.scheme == sw.VISCOUS | sw.IMPLICIT | sw.VARIABLE_MU | sw.OBSTACLES | sw.WINDOW
+    ref = _solver("slope20_h0", {"sph.dx": 0.02, "run.t_end": 0.01})
+    assert not ref.scheme & sw.OBSTACLES and ref.scheme & sw.WINDOW  # the reference window only
+
+
+def test_specialised_water_matches_general_path():
+    """Dropping the terms that are zero for water changes no bit of the result."""
+    over = {"sph.dx": 0.01, "run.t_end": 0.02}
+    fast, slow = _solver("dambreak_water", over), _solver("dambreak_water", over, general=True)
+    assert slow.scheme == sw.GENERAL and fast.scheme != slow.scheme
+    a, b = fast.run(), slow.run()
+    assert a.steps == b.steps > 10
+    for name in ("x", "y", "u", "v", "rho"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert a.rows == b.rows
+
+
+def test_only_requested_probes():
+    case = cases.get("slope20_h5", {"sph.dx": 0.02})
+    probes = probes_of(case, ("front",))
+    assert len(probes) == 1 and isinstance(probes[0], FrontProbe)
+    with pytest.raises(CaseError, match="unknown probe kind"):
+        probes_of(case, ("front", "everything"))
+    s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.01}, only=("front", "sensors"))
+    assert not s.scheme & sw.WINDOW
+
+
+def test_window_in_the_loop_matches_direct_evaluation():
+    """Samples taken inside the compiled loop: at the probe interval, and equal to the window
+    statistics computed with numpy from a state."""
+    s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.6}, only=("obstacle",))
+    res = s.run()
+    t = np.array([r[0] for r in res.rows if r[1] == "pressure_max"])
+    every = s.window.interval
+    assert len(t) > 0.6 / every * 0.9
+    assert np.all(np.diff(t) >= every * (1 - 1e-6))
+    assert np.all(np.diff(t) < every + 2 * res.dt_max)
+    # the direct evaluation at the final state
+    state = s.state()
+    probe = WindowProbe("w", every, x_face=s.window.x_face, width=s.window.width,
+                        height=s.window.height)
+    rows = {q: v for _, q, _, v in probe.sample(state)}
+    xf, yf, pf = state.x[: state.nf], state.y[: state.nf], state.p[: state.nf]
+    inside = (xf >= probe.x_face - probe.width) & (xf <= probe.x_face) & (yf <= probe.height)
+    assert inside.any(), "the flow has reached the obstacle by 0.6 s"
+    assert rows["pressure_max"] == pytest.approx(pf[inside].max(), rel=1e-12)
+    assert rows["pressure_mean"] == pytest.approx(pf[inside].mean(), rel=1e-12)
+    dy = state.dx / 4
+    ys = (np.arange(int(np.ceil(probe.height / dy))) + 0.5) * dy
+    ys = ys[ys < probe.height]
+    sums = state.kernel_sums(np.full_like(ys, probe.x_face), ys, state.p)
+    assert rows["force"] == pytest.approx(sums[:, 1].sum() * dy, rel=1e-12)
