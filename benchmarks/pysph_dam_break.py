@@ -16,7 +16,7 @@ at the default resolution the example segfaults near t = 0.94 s.
 
 Prints one JSON line: fluid and boundary particle counts, steps, simulated time, and the wall
 time of the solve alone (``Application.solve``: after setup, which includes PySPH's code
-generation and compilation) and of the setup.
+generation and compilation) and of the setup, and the CPU time of the solve (all threads).
 """
 from __future__ import annotations
 
@@ -61,9 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     app.setup(argv + (["--openmp"] if args.openmp else []))
     setup = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     app.solver.solve(False)  # the stepping loop only (Application.solve adds info files)
-    solve = time.perf_counter() - t0
+    solve, solve_cpu = time.perf_counter() - t0, time.process_time() - c0
     arrays = {pa.name: pa for pa in app.particles}
     if get_config().use_openmp != bool(args.openmp):
         print("pysph_dam_break: PySPH did not take the OpenMP setting", file=sys.stderr)
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         "fluid": int(arrays["fluid"].get_number_of_particles()),
         "boundary": int(arrays["boundary"].get_number_of_particles()),
         "steps": int(app.solver.count), "t": float(app.solver.t), "dx": args.dx,
-        "h": app.hdx * args.dx, "solve_s": solve, "setup_s": setup,
+        "h": app.hdx * args.dx, "solve_s": solve, "solve_cpu_s": solve_cpu, "setup_s": setup,
         "openmp": bool(args.openmp), "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
     }), flush=True)
     return 0

@@ -16,6 +16,7 @@ PySPH counts its four layers of fixed boundary particles in every step; we count
 ghosts. Both costs are given per particle of a step (fluid + boundary/ghost) and per fluid
 particle. PySPH's time is its solve loop (``Solver.solve``, output off, after setup and code
 generation); ours the run loop of ``run_case`` (run.json ``wall_time_s``, probes every 10 ms).
+CPU time (all threads) is given beside: PySPH's of its solve, ours of the whole ``run_case``.
 Repeats alternate the two codes so both see the same machine load.
 """
 from __future__ import annotations
@@ -64,6 +65,7 @@ def pysph_run(python: str, dx: float, tf: float, threads: int) -> dict[str, Any]
     return {"ok": True, "particles": n, "fluid": p["fluid"], "steps": p["steps"],
             "ns_pp": 1e9 * p["solve_s"] / (p["steps"] * n),
             "ns_fp": 1e9 * p["solve_s"] / (p["steps"] * p["fluid"]),
+            "cpu_ns_pp": 1e9 * p.get("solve_cpu_s", math.nan) / (p["steps"] * n),
             "wall_per_sim_s": p["solve_s"] / p["t"], "rss_mb": r["rss_kb"] / 1024}
 
 
@@ -79,6 +81,7 @@ def ours_run(work: Path, dx: float, tf: float, threads: int, k: int) -> dict[str
     return {"ok": True, "particles": n_all, "fluid": m["fluid_particles_initial"],
             "steps": m["steps"], "ns_pp": 1e9 / m["particle_steps_per_s"],
             "ns_fp": 1e9 / m["fluid_particle_steps_per_s"],
+            "cpu_ns_pp": 1e9 * m.get("cpu_s", math.nan) / (n_all * m["steps"]),
             "wall_per_sim_s": m["wall_time_s"] / m["t_end"], "rss_mb": r["rss_kb"] / 1024}
 
 
@@ -89,6 +92,8 @@ def _row(code: str, dx: float, threads: int, runs: list[dict[str, Any]]) -> dict
             "fluid": first.get("fluid"), "steps": first.get("steps"),
             "ns_per_particle_step": stats([r["ns_pp"] for r in ok]),
             "ns_per_fluid_particle_step": stats([r["ns_fp"] for r in ok]),
+            "cpu_ns_per_particle_step": stats([r["cpu_ns_pp"] for r in ok
+                                               if math.isfinite(r["cpu_ns_pp"])]),
             "wall_per_sim_s": stats([r["wall_per_sim_s"] for r in ok]),
             "errors": [r["error"] for r in runs if not r["ok"]]}
 
@@ -125,6 +130,7 @@ def bench_pysph(plan: Any, work: Path) -> dict[str, Any]:
             ratios.append({"dx": dx, "threads": th,
                            "per_particle_step": ratio("ns_per_particle_step"),
                            "per_fluid_particle_step": ratio("ns_per_fluid_particle_step"),
+                           "per_particle_step_cpu": ratio("cpu_ns_per_particle_step"),
                            "per_sim_s": ratio("wall_per_sim_s")})
     note = (f"Both at dx as given, tf = {tf:g} s, PySPH's tank (4 x 4 m, column 1 x 2 m), "
             f"c0 = {C0:.1f} m/s, support 2h = {2 * HDX:g} dx; PySPH: its example's WCSPH "

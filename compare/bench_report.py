@@ -120,12 +120,13 @@ def pysph_section(res: dict[str, Any]) -> list[str]:
                       "environment, outside the repo (it is never a dependency of ours):", "",
                       "```sh", PYSPH_SETUP, "```", ""]
     out += ["| code | dx (m) | threads | particles (fluid + boundary/ghost) | fluid | steps | "
-            "ns / particle-step | ns / fluid particle-step | wall s per simulated s | runs |",
-            "|---" * 10 + "|"]
+            "ns / particle-step | ns / fluid particle-step | CPU ns / particle-step | "
+            "wall s per simulated s | runs |", "|---" * 11 + "|"]
     for r in res["rows"]:
         out.append(f"| {r['code']} | {r['dx']:g} | {r['threads']} | {_f(r['particles'], '{:.0f}')} "
                    f"| {_f(r['fluid'], '{:.0f}')} | {_f(r['steps'], '{:.0f}')} | "
                    f"{_mmm(r['ns_per_particle_step'])} | {_mmm(r['ns_per_fluid_particle_step'])} "
+                   f"| {_mmm(r.get('cpu_ns_per_particle_step'))} "
                    f"| {_mmm(r['wall_per_sim_s'], '{:.1f}')} | {r['ns_per_particle_step']['n']} |")
     out += ["", f"Ratio PySPH / ours of the medians (target >= {TARGET_RATIO:g} per "
             "particle-step):", ""]
@@ -134,7 +135,8 @@ def pysph_section(res: dict[str, Any]) -> list[str]:
         verdict = "-" if pp is None else ("meets" if pp >= TARGET_RATIO else "misses")
         out.append(f"- dx {q['dx']:g}, {q['threads']} thread(s): per particle-step "
                    f"{_f(pp, '{:.2f}')} ({verdict}), per fluid particle-step "
-                   f"{_f(q['per_fluid_particle_step'], '{:.2f}')}, per simulated second "
+                   f"{_f(q['per_fluid_particle_step'], '{:.2f}')}, CPU per particle-step "
+                   f"{_f(q.get('per_particle_step_cpu'), '{:.2f}')}, per simulated second "
                    f"{_f(q['per_sim_s'], '{:.2f}')}.")
     out += ["", res.get("note", ""), ""]
     return out
@@ -216,8 +218,10 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
             add("cost", "slope20_h5", "sph", cfg, r["threads"], "peak_rss_mb", r["rss_mb"])
     for r in (results.get("pysph") or {}).get("rows", []):
         cfg = f"dx={r['dx']:g};particles={r['particles']}"
-        for q in ("ns_per_particle_step", "ns_per_fluid_particle_step", "wall_per_sim_s"):
-            add("pysph", "dam_break_2d", r["code"], cfg, r["threads"], q, r[q])
+        for q in ("ns_per_particle_step", "ns_per_fluid_particle_step",
+                  "cpu_ns_per_particle_step", "wall_per_sim_s"):
+            if q in r:
+                add("pysph", "dam_break_2d", r["code"], cfg, r["threads"], q, r[q])
     sol = (results.get("solution") or {}).get("sph")
     if sol and "error" not in sol:
         add("solution", "slope20_h5", "sph", "dx=0.006", sol["threads"], "wall_s",

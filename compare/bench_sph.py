@@ -82,13 +82,16 @@ def measure_run(spec: dict[str, Any]) -> dict[str, Any]:
     over = dict(spec.get("overrides", {}))
     over["sph.threads"] = int(spec["threads"])
     case = cases.get(spec["case"], over)
+    c0 = time.process_time()
     meta = run_case(case, Path(spec["out"]), progress=False)
+    cpu = time.process_time() - c0  # all threads; includes setup and output (small)
     keep = ("dx", "h", "fluid_particles_initial", "ghost_particles_last", "steps", "t_end",
             "wall_time_s", "particle_steps_per_s", "fluid_particle_steps_per_s",
             "binding_limit", "limit_steps", "viscous_scheme", "threads",
             "viscous_solver_iterations")
     out = {k: meta.get(k) for k in keep}
     out["peak_rss_kb"] = _peak_rss_kb()
+    out["cpu_s"] = cpu
     return out
 
 
