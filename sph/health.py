@@ -47,9 +47,14 @@ criteria, in the order they are tested:
     initial hydrostatic compression is not taken for a source), plus the energy the outflow
     carried away. Gravity is accounted in the potential; everything else (viscosity, artificial
     viscosity, no-slip walls, the guard) dissipates, so E must not rise above its running
-    minimum by more than ``energy_tol`` (1 %) of the energy gravity can give the initial mass,
-    M U^2 / 2 (the healthy flume run above: 1.3e-4; a particle at 100 m/s among the 1350 of
-    the flume at dx = 1 cm is 0.4). Left out in periodic domains, where a body force along the
+    minimum by more than ``energy_tol`` (5 %) of the energy gravity can give the initial mass,
+    M U^2 / 2. The healthy flume run above: 1.3e-4; but a healthy run may make a transient
+    burst: at c = 150 m/s without smoothing (dx = 1.5 cm) a particle flung at 7 m/s off the
+    bed at t = 0.21 s raised E by 1.0 % for 3 ms, then E fell below its minimum again. Runs
+    that diverge pass 5 % within milliseconds (c = 150 m/s, n = 20: 0.2, 0.8, 4.4, 25 % at
+    5 ms intervals) or tens of them (c = 35 m/s, n = 20, dx = 2 cm: 0.9 to 3.6 % in 25 ms).
+    A particle at 100 m/s among the 1350 of the flume at dx = 1 cm is 40 %. Left out in
+    periodic domains, where a body force along the
     period does work that positions wrapped into the period cannot account for. The fastest
     particle is named.
 
@@ -80,7 +85,7 @@ class Limits:
     guard_window: int = 100        # steps the rate is taken over
     guard_events: int = 10         # fewer events than this never fail
     dt_floor: float = 0.05         # of the first time step
-    energy_tol: float = 0.01       # of M U^2 / 2
+    energy_tol: float = 0.05       # of M U^2 / 2
 
 
 @dataclass

@@ -150,10 +150,10 @@ def test_energy_growth_without_a_source(solver):
     assert failure(solver) is None
     scale = mon.energy_scale
     m = solver.m.sum()
-    # a uniform speed whose kinetic energy is 0.9 % / 1.1 % of M U^2 / 2
-    solver.u[:] = math.sqrt(2 * 0.009 * scale / m)
+    # a uniform speed whose kinetic energy is 4.5 % / 5.5 % of M U^2 / 2
+    solver.u[:] = math.sqrt(2 * 0.045 * scale / m)
     assert failure(solver) is None
-    solver.u[:] = math.sqrt(2 * 0.011 * scale / m)
+    solver.u[:] = math.sqrt(2 * 0.055 * scale / m)
     solver.u[21] *= 1.01
     f = failure(solver)
     assert (f.criterion, f.particle) == ("energy", 21)
@@ -162,21 +162,23 @@ def test_energy_growth_without_a_source(solver):
 def test_energy_falls_freely_and_rises_only_from_its_minimum(solver):
     mon = solver.health
     e0 = mon.energy_min
-    solver.x[:] += 0.1                       # every particle 10 cm downslope: E falls
+    solver.x[:] += 0.5                       # every particle 50 cm downslope: E falls
     assert failure(solver) is None and mon.energy_min < e0
     e1 = mon.energy_min
-    # M gx 0.1 m over M U^2 / 2: 2.25 % of the scale
-    assert (e0 - e1) / mon.energy_scale == pytest.approx(0.0225, abs=0.001)
-    solver.x[:] -= 0.05                      # half-way back up: a rise of 1.1 % > 1 %
+    # M gx 0.5 m over M U^2 / 2: 11 % of the scale
+    assert (e0 - e1) / mon.energy_scale == pytest.approx(0.113, abs=0.003)
+    solver.x[:] -= 0.2                       # 20 cm back up: a rise of 4.5 % < 5 %
+    assert failure(solver) is None
+    solver.x[:] -= 0.05                      # 25 cm back: 5.6 % > 5 %
     f = failure(solver)
     assert f is not None and f.criterion == "energy"
 
 
 def test_the_outflow_carries_its_energy_out(solver):
-    """30 particles leave at x = 3 m: without booking their (negative: low potential) energy,
-    removing them would raise the total by 1.5 % of the scale, an energy failure."""
+    """120 particles leave at x = 3 m: without booking their (negative: low potential) energy,
+    removing them would raise the total by 24 % of the scale, an energy failure."""
     mon = solver.health
-    idx = np.arange(30)
+    idx = np.arange(120)
     solver.x[idx], solver.y[idx] = 2.999, 0.05 + 0.001 * idx
     assert failure(solver) is None
     solver.x[idx] = 3.0005
@@ -188,7 +190,7 @@ def test_the_outflow_carries_its_energy_out(solver):
     gx, gy = solver.scene.body_force
     lost = -(gx * 3.0005 + gy * (0.05 + 0.001 * idx)).sum() * solver.scene.mass[0]
     assert booked == pytest.approx(lost, rel=1e-3)  # elastic energy at rho0: none
-    assert -booked / mon.energy_scale > 0.01
+    assert -booked / mon.energy_scale > 0.2
 
 
 def test_blow_up_pickles_with_its_failure():
