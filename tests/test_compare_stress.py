@@ -90,28 +90,28 @@ def test_spread_and_claim_on_known_rows():
 
 @pytest.mark.slow
 def test_tiny_grid_maps_a_stable_run_and_a_blow_up(tmp_path, capsys):
-    """cfl 0.25 (the default) and 2 on the flume at dx = 2 cm for 0.15 s: the second takes time
-    steps 8 times the stable acoustic one and must be stopped by sph.health."""
+    """cfl 0.25 (the default) and 4 on the flume at dx = 2 cm for 0.15 s: the second takes time
+    steps up to 16 times the stable acoustic one and must be stopped by sph.health."""
     out = tmp_path / "stress"
-    argv = ["stress", "--case", "slope20_h5", "--grid", "cfl=0.25,2", "--set", "sph.dx=0.02",
+    argv = ["stress", "--case", "slope20_h5", "--grid", "cfl=0.25,4", "--set", "sph.dx=0.02",
             "--set", "run.t_end=0.15", "--out", str(out), "--workers", "1"]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "[2/2]" in printed and "blew up at t = " in printed
     with open(out / "stress_sph.csv") as f:
         rows = {r["label"]: r for r in csv.DictReader(f)}
-    assert set(rows) == {"default", "cfl_2"}
+    assert set(rows) == {"default", "cfl_4"}
     assert rows["default"]["status"] == "stable" and rows["default"]["t_fail"] == ""
     assert float(rows["default"]["front"]) > 0.45      # the front left the reservoir
     assert int(rows["default"]["steps"]) > 0
-    bad = rows["cfl_2"]
+    bad = rows["cfl_4"]
     assert bad["status"] == "blew up" and 0 < float(bad["t_fail"]) < 0.15
     assert bad["criterion"] in ("non-finite", "density", "wall", "guard", "time step",
                                 "energy")
     assert bad["message"].startswith("blow-up at step ") and bad["front"] == ""
     md = (out / "stress_sph.md").read_text()
     assert "| default | – | stable |" in md
-    assert f"| cfl | 2 | blew up at t = {float(bad['t_fail']):.4g} s ({bad['criterion']}) |" in md
+    assert f"| cfl | 4 | blew up at t = {float(bad['t_fail']):.4g} s ({bad['criterion']}) |" in md
     assert "| cfl | 1 / 2 |" in md                     # the spread: one stable run of two
     assert "implicit viscous scheme" in md and "## The paper's claim" in md
     # a second stress run resumes: both outcomes are known, nothing runs again

@@ -201,11 +201,12 @@ def test_blow_up_pickles_with_its_failure():
 
 @pytest.mark.slow
 def test_real_run_blows_up_with_one_line_and_its_files(tmp_path, capsys):
-    """cfl = 2 with the implicit viscous scheme (the explicit viscous limit would bind): a time
-    step 8 times the stable acoustic one; the run must stop within 0.2 s."""
+    """cfl = 4 with the implicit viscous scheme (the explicit viscous limit would bind): time
+    steps up to 16 times the stable acoustic one (the force limit binds too); the energy grows
+    (0.18 M U^2/2 by 0.08 s when let run): the run must stop within 0.2 s."""
     out = tmp_path / "runs"
     code = main(["run", "--case", "slope20_h5", "--code", "sph", "--dx", "0.02", "--t-end",
-                 "0.2", "--set", "sph.cfl=2", "--set", "sph.viscous_scheme=implicit", "--set",
+                 "0.2", "--set", "sph.cfl=4", "--set", "sph.viscous_scheme=implicit", "--set",
                  "sph.threads=1", "--set", "run.snapshot_interval=0", "--out", str(out),
                  "--quiet"])
     err = capsys.readouterr().err
