@@ -8,7 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.ticker import NullFormatter  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator  # noqa: E402
 
 from .bench_error import finite  # noqa: E402
 
@@ -47,7 +47,12 @@ def plot_error(res: dict[str, list[dict[str, Any]]], path: Path) -> None:
                 drawn = True
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels overlap on short ranges
+        xs_all = [x for line in ax.get_lines() for x in line.get_xdata()]
+        if xs_all and max(xs_all) < 3 * min(xs_all):  # widen a narrow range: some ticks show
+            mid = (min(xs_all) * max(xs_all)) ** 0.5
+            ax.set_xlim(mid / 2, mid * 2)
+        ax.xaxis.set_minor_locator(LogLocator(base=10, subs=(2.0, 5.0)))
+        ax.xaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.set_xlabel("wall time per simulated second (s/s)")
         ax.set_ylabel("relative error")
         ax.set_title(TITLES[case], fontsize=10)
