@@ -90,6 +90,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "viscous_scheme": (str, "explicit", "explicit | implicit (backward Euler, no viscous dt limit)"),
         "viscous_operator": (str, "laplacian", "laplacian (Morris 1997, default) | stress (the paper's sigma form)"),
         "density_diffusion": (float, 0.0, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
+        "ghost_velocity": (str, "split", "split (free-slip image in continuity; Adami 2012) | no_slip (paper)"),
         "threads": (int, 0, "numba threads; 0 = all cores"),
     },
     "foam": {
@@ -365,6 +366,9 @@ def _validate(d: dict[str, dict[str, Any]]) -> None:
                         f"got {sph['viscous_scheme']!r}")
     if sph["viscous_scheme"] == "implicit" and sph["viscous_operator"] != "laplacian":
         raise CaseError("sph.viscous_scheme = implicit needs sph.viscous_operator = laplacian")
+    if sph["ghost_velocity"] not in ("split", "no_slip"):
+        raise CaseError(f"sph.ghost_velocity must be split or no_slip, "
+                        f"got {sph['ghost_velocity']!r}")
     if sph["viscous_operator"] not in ("stress", "laplacian"):
         raise CaseError(f"sph.viscous_operator must be stress or laplacian, "
                         f"got {sph['viscous_operator']!r}")

@@ -50,7 +50,8 @@ def numerics_of(case: Case) -> Numerics:
                     smoothing_interval=s.smoothing_interval, cfl=s.cfl,
                     force_factor=s.force_factor, viscous_factor=s.viscous_factor,
                     alpha=s.alpha, eta_factor=s.eta_factor, viscous_operator=s.viscous_operator,
-                    viscous_scheme=s.viscous_scheme, density_diffusion=s.density_diffusion)
+                    viscous_scheme=s.viscous_scheme, density_diffusion=s.density_diffusion,
+                    ghost_velocity=s.ghost_velocity)
 
 
 def domain_of(case: Case) -> Domain:

@@ -1,7 +1,8 @@
 """The SPH rates of the Laigle et al. (2007) model: continuity, velocity gradient, momentum.
 
 Continuity and velocity gradient (pass 1), for each fluid particle a over neighbours b
-(fluid and ghosts):
+(fluid and ghosts; in the continuity sum and the artificial viscosity a ghost carries the
+velocity ``us``, which may differ from its no-slip ``u``: see ``ghosts.slip_velocity``):
 
 .. math::
     \\frac{d\\rho_a}{dt} = \\sum_b m_b\\, u_{ab}\\cdot\\nabla_a W_{ab}, \\qquad
@@ -20,9 +21,11 @@ viscosity entering like a pressure (Monaghan 1992):
 A wall does not pull a particle that moves into it: in a fluid-ghost pair that approaches,
 the pressure sum P_a + P_g is clipped at zero, since a free-surface particle in tension (the
 surge tip) would otherwise be sucked through the bed by its own image. Clipping every pair
-instead detaches a collapsing column from its wall (measured). Pairs whose line of sight crosses a solid obstacle are skipped (a thin wall is thinner than the
-kernel support); only pairs where both ends are flagged near an obstacle are tested. The pairs
-are found once per step (``pair_list``) and every pass reads them.
+instead detaches a collapsing column from its wall (measured). Pairs whose line of sight
+crosses a solid obstacle from one side face to the other are skipped (a thin wall is thinner
+than the kernel support; see ``blocked``); only pairs where both ends are flagged near an
+obstacle are tested. The pairs are found once per step (``pair_list``) and every pass reads
+them.
 
 Every kernel takes the scene's switch word ``scheme`` (``sph.scheme``), a compile-time
 constant in the step loop, and computes only the terms that are on.
@@ -76,11 +79,22 @@ def crosses_rect(ax, ay, bx, by, r):
 
 @njit(cache=True, inline="always")
 def blocked(a, b, near, anchor, rects):
-    """Whether the pair (a, b) sees each other through an obstacle."""
+    """Whether the pair (a, b) sees each other through an obstacle: the segment between the
+    two anchors crosses its interior from one side face to the other (it spans the thickness).
+
+    A pair that only cuts a top corner, one end beside a side face and the other above the
+    top, is kept: the fluid wraps round the corner, and cutting such a pair while its kernel
+    weight is large (a particle turning over the corner) leaves its contribution to the
+    continuity sum behind in its neighbour's density, which then ratchets up (measured on
+    slope20_h5 at dx = 1 cm: rho/rho0 = 1.2 at the face below the corner).
+    """
     if near[a] == 0 or near[b] == 0:
         return False
+    ax, ay, bx, by = anchor[a, 0], anchor[a, 1], anchor[b, 0], anchor[b, 1]
     for k in range(rects.shape[0]):
-        if crosses_rect(anchor[a, 0], anchor[a, 1], anchor[b, 0], anchor[b, 1], rects[k]):
+        r = rects[k]
+        if (min(ax, bx) <= r[0] + 1e-9 and max(ax, bx) >= r[2] - 1e-9
+                and crosses_rect(ax, ay, bx, by, r)):
             return True
     return False
 
@@ -133,19 +147,17 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
         ix = min(max(int((xa - x0) / sx), 0), ncx - 1)
         iy = min(max(int((ya - y0) / sy), 0), ncy - 1)
         k = 0
+        wrap = period > 0.0 and (ix == 0 or ix == ncx - 1)
         for jy in range(max(iy - 1, 0), min(iy + 2, ncy)):
             row = jy * ncx
-            if period > 0.0 and (ix == 0 or ix == ncx - 1):
-                for di in range(-1, 2):
-                    c = row + (ix + di) % ncx
-                    k = _scan(a, xa, ya, start[c], start[c + 1], xs, ys, order, period,
-                              support2, near, anchor, rects, nbr, pdx, pdy, pf, k, inv_h, kfac,
-                              scheme)
-            else:
-                c0 = row + max(ix - 1, 0)
-                c1 = row + min(ix + 1, ncx - 1)
-                k = _scan(a, xa, ya, start[c0], start[c1 + 1], xs, ys, order, period, support2,
-                          near, anchor, rects, nbr, pdx, pdy, pf, k, inv_h, kfac, scheme)
+            for sg in range(3 if wrap else 1):  # one call site: each inlined copy costs compile
+                if wrap:
+                    c = row + (ix - 1 + sg) % ncx
+                    lo, hi = start[c], start[c + 1]
+                else:
+                    lo, hi = start[row + max(ix - 1, 0)], start[row + min(ix + 1, ncx - 1) + 1]
+                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, support2, near, anchor,
+                          rects, nbr, pdx, pdy, pf, k, inv_h, kfac, scheme)
         count[a] = k
     most = 0
     for a in range(nf):
@@ -154,11 +166,13 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
 
 
 @njit(cache=True, parallel=True, inline="always")
-def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pf, delta_ch,
-                            eta2, drho, grad, mu, txx, txy, tyy, scheme):
+def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy, pf,
+                            delta_ch, eta2, drho, grad, mu, txx, txy, tyy, scheme):
     """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
 
-    ``rheo`` = (K, n, tau_c, mu_max); ``grad`` rows are (du/dx, du/dy, dv/dx, dv/dy).
+    ``u, v``: velocities for the gradient (ghosts: no-slip image); ``us, vs``: for d rho/dt
+    (the same arrays, or ghosts with their free-slip image). ``rheo`` = (K, n, tau_c, mu_max);
+    ``grad`` rows are (du/dx, du/dy, dv/dx, dv/dy).
     ``delta_ch`` = delta h c > 0 adds the density diffusion of Molteni & Colagrossi (2009),
     delta h c sum_b V_b 2 (rho_a - rho_b) (x_ab . grad W) / (r^2 + eta^2), which damps the
     pressure checkerboard that the symmetric pressure gradient cannot see (0: the paper).
@@ -177,7 +191,7 @@ def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pf, de
             b = nbr[a, k]
             wx, wy = pf[a, k] * pdx[a, k], pf[a, k] * pdy[a, k]
             du, dv = ua - u[b], va - v[b]
-            dr += m[b] * (du * wx + dv * wy)
+            dr += m[b] * ((ua - us[b]) * wx + (va - vs[b]) * wy)
             if scheme & DIFFUSION:
                 r2 = pdx[a, k] * pdx[a, k] + pdy[a, k] * pdy[a, k]
                 dr += (delta_ch * m[b] / rho[b] * 2.0 * (rho[a] - rho[b]) * pf[a, k] * r2
@@ -214,8 +228,8 @@ def continuity_and_gradient(nf, u, v, rho, m, rheo, count, nbr, pdx, pdy, pf, de
 
 
 @njit(cache=True, parallel=True, inline="always")
-def momentum(nf, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy, count, nbr,
-             pdx, pdy, pf, mu, dudt, dvdt, scheme):
+def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy,
+             count, nbr, pdx, pdy, pf, mu, dudt, dvdt, scheme):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).
 
     Viscous terms per ``scheme``: with STRESS, the viscous stress T in the stress form (the
@@ -227,7 +241,9 @@ def momentum(nf, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy
     across a pair as a finite-volume flux would: the arithmetic mean lets a capped plug
     particle (mu_max) drag its sheared neighbour (measured on poiseuille_bingham with n = 1/3:
     L2 error 15.6 % arithmetic, 4.2 % harmonic). ``mu`` holds the viscosity of every particle
-    (ghosts: their parent's).
+    (ghosts: their parent's). ``us, vs`` give the approach velocity u_ab . x_ab of the
+    artificial viscosity and the wall clip (see ``continuity_and_gradient``); ``u, v`` the
+    viscous term.
     """
     stress = (scheme & VISCOUS) and (scheme & STRESS)
     laplacian = (scheme & VISCOUS) and not (scheme & (STRESS | IMPLICIT))
@@ -248,7 +264,7 @@ def momentum(nf, u, v, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy
             rb = rho[b]
             mb = m[b]
             kab = mb / (ra * rb)
-            vr = (ua - u[b]) * dx + (va - v[b]) * dy
+            vr = (ua - us[b]) * dx + (va - vs[b]) * dy
             pb = p[b]
             if b >= nf and vr < 0.0 and pa + pb < 0.0:
                 pb = -pa  # a wall does not pull a particle that moves into it

@@ -1,4 +1,4 @@
-"""Mirrored ghost particles for no-slip walls (Laigle et al. 2007; Libersky et al. 1993).
+"""Mirrored ghost particles for walls (Laigle et al. 2007; Libersky et al. 1993).
 
 Each fluid particle a within the kernel support 2h of a wall gets an image across it:
 
@@ -7,6 +7,21 @@ Each fluid particle a within the kernel support 2h of a wall gets an image acros
 - at a concave corner (bed meets a wall), the double mirror: x_g = 2c - x_a, u_g = +u_a;
 - at a convex corner (an obstacle's top corner, particle in the diagonal quadrant):
   x_g = 2c - x_a, u_g = -u_a, which fills the part of the support that neither face covers.
+
+Which image of the velocity a ghost carries depends on the term (``Numerics.ghost_velocity`` =
+"split", the default; "no_slip" uses -u everywhere, as the paper does). No-slip (above) is the
+boundary condition of the viscous term only. In the continuity equation and the artificial
+viscosity the ghost carries the free-slip image u_g = R u_a (R = I - 2 n n^T: normal component
+reversed, tangential kept; at corners see ``slip_velocity``), as Adami, Hu & Adams (2012, J.
+Comput. Phys. 231:7057) give the wall its own velocity there and the extrapolated no-slip one
+only in the viscous term. Why: with u_g = -u_a, a particle sliding at U over the bed sees d
+rho_a/dt pick up 2 U sum_g m dW_ag/dx_a, which vanishes only on a lattice that is symmetric in
+x; in a disordered, decelerating layer it compresses the near-bed particles while they spread
+apart (measured on slope20_h0 at dx = 1 cm, 0.6 s: rho/rho0 up to 1.16 at the bed and 1.26 in
+the flow, window pressure 41 kPa where interFoam has 2 kPa; with the split, 1.02 and 14 kPa).
+The free-slip image makes u_a - u_g vanish for any flow along the wall, so only the normal
+velocity compresses; the velocity gradient (apparent viscosity) and the viscous force keep the
+no-slip image.
 
 Pressure is extrapolated hydrostatically rather than copied, P_g = P_a + rho_a g.(x_g - x_a),
 and the ghost density follows from the equation of state. The ghost velocity gradient is the
@@ -121,3 +136,24 @@ def ghost_stress(ghosts, nf, grad, mu, txx, txy, tyy):
         txx[g] = 2.0 * mu[a] * g00
         txy[g] = mu[a] * (g01 + g10)
         tyy[g] = 2.0 * mu[a] * g11
+
+
+@njit(cache=True)
+def slip_velocity(ghosts, nf, u, v, us, vs):
+    """Ghost slots nf.. of (us, vs): u_g = R u_a, the velocity at which the ghost moves.
+
+    R is the reflection of the ghost table: I - 2 n n^T across a wall (the free-slip image),
+    -I at a corner (the double mirror of a concave corner, the point image of a convex one).
+    Since x_g = R x_a + const, d x_g/dt = R u_a: with this velocity each fluid-ghost term of
+    the continuity sum is the time derivative of m W(x_a - x_g), as every fluid-fluid term
+    is, so the density stays the time integral of a kernel sum and cannot drift. (Measured:
+    giving a convex-corner ghost the radial mirror u_a - 2 (u_a.e) e instead, a velocity it
+    does not move with, let a particle at the obstacle face reach rho/rho0 = 1.5 and the run
+    blow up.) Fluid slots of ``us, vs`` are the caller's copy of ``u, v``.
+    """
+    for k in range(ghosts.shape[0]):
+        g = nf + k
+        a = int(ghosts[k, 2])
+        r00, r01, r11 = ghosts[k, 3], ghosts[k, 4], ghosts[k, 5]
+        us[g] = r00 * u[a] + r01 * v[a]
+        vs[g] = r01 * u[a] + r11 * v[a]

@@ -28,8 +28,11 @@ criteria, in the order they are tested:
     A particle still outside the walls or inside an obstacle after the guard
     (``stepper.clamp``) pushed it back: the guard could not restore it.
 ``guard``
-    The guard firing on more than ``guard_rate`` (1e-2) of the fluid particle-steps over the
-    last ``guard_window`` (100) steps, with at least ``guard_events`` (10) events. Healthy runs
+    The guard finding particles deeper than 0.1 h inside a wall (``stepper.clamp``; a
+    particle merely touching the bed, pressed onto it in a thin layer, is contact, not a
+    crossing: the split-ghost flume at dx = 1 cm makes up to 1 % contacts per step in its
+    thin tail after 2 s) on more than ``guard_rate`` (1e-2) of the fluid particle-steps over
+    the last ``guard_window`` (100) steps, with at least ``guard_events`` (10) events. Healthy runs
     do use the guard: the flume at dx = 1 cm, c = 20 m/s pushed 1500 particles back in 1 s
     (1.5e-4 of its particle-steps), 7.4e-4 over its worst 100-step window; the threshold is 13
     times that worst window. A wall that lets one particle in a hundred through at every step
@@ -323,7 +326,7 @@ class Monitor:
             return fail("wall", "outside the walls or inside an obstacle after the guard",
                         idx[OUTSIDE])
         rate, events, span = guard_rate(self.history, step, float(s.acc[st.FSTEPS]),
-                                        int(s.cnt[st.CLAMPS]), lim.guard_window)
+                                        int(s.cnt[st.DEEP]), lim.guard_window)
         if events >= lim.guard_events and rate > lim.guard_rate:
             return fail("guard", f"{events} particles pushed back out of walls in the last "
                         f"{span} steps ({rate:.2g} of particle-steps > {lim.guard_rate:g}; "

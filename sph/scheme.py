@@ -17,12 +17,20 @@ VARIABLE_MU    the apparent viscosity from the strain rate (Bingham, Herschel-Bu
 OBSTACLES      pair tests and guards against solid obstacles
 DIFFUSION      the delta-SPH density diffusion (Molteni & Colagrossi 2009)
 WINDOW         the obstacle-window pressure probe, sampled inside the loop
+SPLIT          ghosts carry their free-slip image in continuity and the artificial
+               viscosity (``ghosts.slip_velocity``), the no-slip one in the viscous term
 =============  ===========================================================================
 """
 from __future__ import annotations
 
-VISCOUS, STRESS, IMPLICIT, VARIABLE_MU, OBSTACLES, DIFFUSION, WINDOW = (1 << k for k in range(7))
-NAMES = ("viscous", "stress", "implicit", "variable_mu", "obstacles", "diffusion", "window")
+from typing import Any, Callable
+
+from numba import typeof, types
+
+VISCOUS, STRESS, IMPLICIT, VARIABLE_MU, OBSTACLES, DIFFUSION, WINDOW, SPLIT = (
+    1 << k for k in range(8))
+NAMES = ("viscous", "stress", "implicit", "variable_mu", "obstacles", "diffusion", "window",
+         "split")
 # the unspecialised path: every term that is a no-op when its parameter is zero is computed
 # anyway (a viscosity law returning a constant, zero obstacles, zero diffusion); a benchmark
 # baseline, and a check that specialising changes no result
@@ -30,7 +38,7 @@ GENERAL = VISCOUS | VARIABLE_MU | OBSTACLES | DIFFUSION
 
 
 def switches(viscous: bool, stress: bool, implicit: bool, variable_mu: bool, obstacles: bool,
-             diffusion: bool, window: bool) -> int:
+             diffusion: bool, window: bool, split: bool = False) -> int:
     """The switch word of a scene; terms that cannot apply are dropped (a stress form or a
     variable viscosity without viscosity, the implicit scheme without the Laplacian form)."""
     bits = 0
@@ -48,9 +56,27 @@ def switches(viscous: bool, stress: bool, implicit: bool, variable_mu: bool, obs
         bits |= DIFFUSION
     if window:
         bits |= WINDOW
+    if split:
+        bits |= SPLIT
     return bits
 
 
 def describe(bits: int) -> list[str]:
     """Names of the switches that are on (for run.json)."""
     return [name for k, name in enumerate(NAMES) if bits & (1 << k)]
+
+
+def compiled_for(dispatcher: Any, args: tuple, bits: int) -> Callable:
+    """The variant of a ``literally``-specialised kernel for ``args`` and switch word ``bits``,
+    as a direct entry point (compiled or loaded from the cache once per process).
+
+    Calling the dispatcher itself with a plain int would, on every call, first try to compile
+    a non-literal variant (the whole untyped pipeline, inlining included: seconds) before
+    ``literally`` redirects it; asking for the literal signature skips that.
+    """
+    sig = tuple(typeof(a) for a in args) + (types.literal(bits),)
+    found = dispatcher.overloads.get(sig)
+    if found is None:
+        dispatcher.compile(sig)
+        found = dispatcher.overloads[sig]
+    return found.entry_point

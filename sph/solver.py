@@ -82,7 +82,8 @@ class Solver:
             viscous=viscous, stress=num.viscous_operator == "stress",
             implicit=num.viscous_scheme == "implicit",
             variable_mu=not scene.rheology.is_newtonian, obstacles=len(d.obstacles) > 0,
-            diffusion=num.density_diffusion > 0.0, window=self.window is not None)
+            diffusion=num.density_diffusion > 0.0, window=self.window is not None,
+            split=num.ghost_velocity == "split")
         if general:
             self.scheme |= sw.GENERAL
         if threads:
@@ -93,7 +94,7 @@ class Solver:
         self.rho_acc = np.zeros_like(self.rho)
         self.work = st.work_arrays(len(self.x))
         self.rows: list[Row] = []
-        self.cnt = np.zeros(8, dtype=np.int64)
+        self.cnt = np.zeros(st.N_COUNTERS, dtype=np.int64)
         self.acc = np.array([0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0])
         self.mass_out = 0.0
         self.ghosts_last = 0
@@ -136,10 +137,10 @@ class Solver:
         """Step until ``t_stop`` (or ``max_steps``), removing particles past the outflow."""
         while self.t < t_stop and max_steps > 0:
             before = self.steps
-            reason, ng = st.run_steps(*self._arrays(), self.prm, self.flg, self.rheo,
-                                      *self.walls, self.cnt, self.acc, t_stop,
-                                      self.scene.t_end, max_steps, self.work, self.win,
-                                      self.wbuf, self.scheme)
+            args = (*self._arrays(), self.prm, self.flg, self.rheo, *self.walls, self.cnt,
+                    self.acc, float(t_stop), float(self.scene.t_end), int(max_steps), self.work,
+                    self.win, self.wbuf)
+            reason, ng = sw.compiled_for(st.run_steps, args, self.scheme)(*args, self.scheme)
             self._drain_window()
             max_steps -= self.steps - before
             self.ghosts_last = ng
@@ -234,6 +235,7 @@ class Solver:
                          self.mass_out, int(self.cnt[st.CLAMPS]), float(self.acc[st.DTMIN]),
                          float(self.acc[st.DTMAX]),
                          {"switches": sw.describe(self.scheme),
+                          "clamped_deep": int(self.cnt[st.DEEP]),
                           "viscous_solver_iterations": int(self.cnt[st.ITERS]),
                           "viscous_solves_capped": int(self.cnt[st.CAPPED])})
 

@@ -38,18 +38,21 @@ import numpy as np
 from numba import literally, njit
 
 from .forces import MAX_PAIRS, continuity_and_gradient, momentum, pair_list
-from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress
+from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress, slip_velocity
 from .implicit import solve, viscous_system
 from .neighbours import build_cells
 from .probes import window_sample
-from .scheme import IMPLICIT, OBSTACLES, STRESS, VISCOUS, WINDOW
+from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA = \
     range(16)
 UPSTREAM, DOWNSTREAM, TOP, OUTFLOW = range(4)
 # counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound,
-# implicit-solve iterations (sum), solves that hit the iteration cap
-STEPS, SINCE, CLAMPS, LIM0, ITERS, CAPPED = 0, 1, 2, 3, 6, 7
+# implicit-solve iterations (sum), solves that hit the iteration cap, clamps of particles
+# found deeper than CONTACT h inside a wall (crossings, not contact)
+STEPS, SINCE, CLAMPS, LIM0, ITERS, CAPPED, DEEP = 0, 1, 2, 3, 6, 7, 8
+N_COUNTERS = 9
+CONTACT = 0.1
 SOLVE_TOL, SOLVE_MAX = 1e-6, 500  # residual / diagonal, relative to the largest speed
 # float accumulators (``acc``): t, dt_last (0 once applied to the density), particle-steps,
 # fluid particle-steps, dt_min, dt_max, the last dt (for the log)
@@ -168,9 +171,14 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rec
     if most > MAX_PAIRS:
         raise RuntimeError("a particle has more neighbours than the pair list holds "
                            "(compressed far beyond the weakly compressible range)")
+    if scheme & SPLIT:  # ghosts' free-slip image for continuity and artificial viscosity
+        US, VS = U.copy(), V.copy()
+        slip_velocity(gh, nf, U, V, US, VS)
+    else:
+        US, VS = U, V
     nt = n if scheme & STRESS else 0
     txx, txy, tyy = np.zeros(nt), np.zeros(nt), np.zeros(nt)
-    mu_big = continuity_and_gradient(nf, U, V, R, M, rheo, count, nbr, pdx, pdy, pf,
+    mu_big = continuity_and_gradient(nf, U, V, US, VS, R, M, rheo, count, nbr, pdx, pdy, pf,
                                      prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho, grad, mu,
                                      txx, txy, tyy, scheme)
     if acc[DT_LAST] > 0.0:
@@ -189,7 +197,7 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rec
             mu_all[nf + k] = mu[int(gh[k, 2])]
     if scheme & STRESS:
         ghost_stress(gh, nf, grad, mu, txx, txy, tyy)
-    return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh
+    return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS
 
 
 @njit(cache=True, parallel=True)
@@ -204,24 +212,37 @@ def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex,
 
 @njit(cache=True, inline="always")
 def clamp(x, y, u, v, prm, flg, rects, scheme):
-    """Push particles that crossed a wall or entered an obstacle back out; returns the count."""
+    """Push particles that crossed a wall or entered an obstacle back out; returns the count
+    and how many of them were deeper than ``CONTACT`` h inside.
+
+    A particle pressed onto a wall by gravity in a layer one or two particles thick touches
+    it (y ~ -1e-11): the kernel gradient vanishes as it meets its own mirror image, so
+    nothing pushes it back up before contact. Those are the guard's routine events in the
+    tail of a flume flow (thousands a second); a crossing deeper than 0.1 h is not.
+    """
     length, height = prm[LENGTH], prm[HEIGHT]
     n = 0
+    deep = 0
     for i in range(x.shape[0]):
         moved = False
+        depth = 0.0
         if y[i] < 0.0:
+            depth = max(depth, -y[i])
             y[i] = -y[i]
             v[i] = max(v[i], 0.0)
             moved = True
         if flg[TOP] and y[i] > height:
+            depth = max(depth, y[i] - height)
             y[i] = 2 * height - y[i]
             v[i] = min(v[i], 0.0)
             moved = True
         if flg[UPSTREAM] and x[i] < 0.0:
+            depth = max(depth, -x[i])
             x[i] = -x[i]
             u[i] = max(u[i], 0.0)
             moved = True
         if flg[DOWNSTREAM] and x[i] > length:
+            depth = max(depth, x[i] - length)
             x[i] = 2 * length - x[i]
             u[i] = min(u[i], 0.0)
             moved = True
@@ -230,6 +251,7 @@ def clamp(x, y, u, v, prm, flg, rects, scheme):
             x0, y0, x1, y1 = rects[k, 0], rects[k, 1], rects[k, 2], rects[k, 3]
             if x0 < x[i] < x1 and y0 < y[i] < y1:
                 d_up, d_down, d_top = x[i] - x0, x1 - x[i], y1 - y[i]
+                depth = max(depth, min(d_up, d_down, d_top))
                 if d_up <= d_down and d_up <= d_top:
                     x[i] = x0 - d_up
                     u[i] = min(u[i], 0.0)
@@ -242,7 +264,9 @@ def clamp(x, y, u, v, prm, flg, rects, scheme):
                 moved = True
         if moved:
             n += 1
-    return n
+            if depth > CONTACT * prm[H]:
+                deep += 1
+    return n, deep
 
 
 @njit(cache=True, inline="always")
@@ -298,7 +322,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     count, nbr, pdx, pdy, pf = work[:5]
     dudt, dvdt = work[8], work[9]
     for _step in range(max_steps):
-        X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh = rates(
+        X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS = rates(
             x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt, acc,
             work, scheme)
         n_all = X.shape[0]
@@ -308,8 +332,9 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
                 if win[W_COUNT] >= wbuf.shape[0]:
                     return WINDOW_FULL, ng_last
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], grid, start, order, win, wbuf)
-        momentum(nf, U, V, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA], prm[ETA2],
-                 prm[GX], prm[GY], count, nbr, pdx, pdy, pf, mu_all, dudt, dvdt, scheme)
+        momentum(nf, U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA],
+                 prm[ETA2], prm[GX], prm[GY], count, nbr, pdx, pdy, pf, mu_all, dudt, dvdt,
+                 scheme)
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
@@ -345,7 +370,9 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             cnt[LIM0 + lim] += 1
             acc[DT_LOG] = dt
         cnt[STEPS] += 1
-        cnt[CLAMPS] += clamp(x, y, u, v, prm, flg, rects, scheme)
+        n_clamped, n_deep = clamp(x, y, u, v, prm, flg, rects, scheme)
+        cnt[CLAMPS] += n_clamped
+        cnt[DEEP] += n_deep
         crossed = False
         if prm[PERIOD] > 0.0:
             for i in range(nf):

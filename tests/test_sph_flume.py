@@ -73,3 +73,18 @@ def test_impact_is_seen(flume_run):
     assert pmax[tp < contact[0]].max() == 0.0 and pmax.max() > 500.0
     tf, force = s.get("force", "obstacle")
     assert force.max() > 0.0
+
+
+def test_bed_layer_stays_weakly_compressible(flume_run):
+    """Weak compressibility: rho/rho0 - 1 ~ Ma^2 + g H0 / c^2 = (2.5/20)^2 + 9.81 * 0.3 / 20^2,
+    2.3 % here; allow twice that in the layer within h of the bed, upstream of the obstacle's
+    influence (x < 0.9 m). With the paper's no-slip ghost velocity in the continuity sum that
+    layer reached 1.16 rho0 (slope20_h5, dx = 1 cm, implicit viscosity, 0.6 s); with the split
+    one, 1.02. (At the obstacle face it is still 1.06: not gated here.)"""
+    bound = 2 * ((2.5 / 20.0) ** 2 + 9.81 * 0.3 / 20.0 ** 2)
+    for vtu in sorted((flume_run / "snapshots").glob("*.vtu")):
+        m = meshio.read(vtu)
+        x, y = m.points[:, 0], m.points[:, 1]
+        layer = (y < 1.2 * DX) & (x < 0.9)
+        ratio = m.point_data["density"][layer] / 2000.0
+        assert ratio.max() - 1.0 < bound, (vtu.name, ratio.max())

@@ -25,9 +25,8 @@ def test_front_after_one_offset(errors):
     assert errors["front_rms_shifted"] < 0.05
 
 
-@pytest.mark.xfail(strict=True, reason="known miss: the SPH column drains slower than the "
-                   "experiment after tau = 1; measured 7.1 % RMS at dx = a/25 and 7.7 % at a/40 "
-                   "(interFoam: 1.5 %). Limited by the wall treatment, not the resolution.")
 def test_column_height(errors):
+    # 2.9 % RMS at dx = a/25 with the split ghost velocity (sph.ghost_velocity, the default);
+    # the paper's no-slip image everywhere gave 7.1 %: the column drained too slowly.
     assert errors["height_points"] >= 8
     assert errors["height_rms"] < 0.03

@@ -31,10 +31,12 @@ def test_switches_drop_terms_that_cannot_apply():
 
 def test_scene_switches():
     water = _solver("dambreak_water", {"run.t_end": 0.01})
-    assert water.scheme == sw.VISCOUS  # Newtonian: no apparent viscosity, no obstacle, no window
+    # Newtonian: no apparent viscosity, no obstacle, no window; split ghost velocity (default)
+    assert water.scheme == sw.VISCOUS | sw.SPLIT
     flume = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.01,
                                    "sph.viscous_scheme": "implicit"})
-    assert flume.scheme == sw.VISCOUS | sw.IMPLICIT | sw.VARIABLE_MU | sw.OBSTACLES | sw.WINDOW
+    assert flume.scheme == (sw.VISCOUS | sw.IMPLICIT | sw.VARIABLE_MU | sw.OBSTACLES | sw.WINDOW
+                            | sw.SPLIT)
     ref = _solver("slope20_h0", {"sph.dx": 0.02, "run.t_end": 0.01})
     assert not ref.scheme & sw.OBSTACLES and ref.scheme & sw.WINDOW  # the reference window only
 
@@ -43,7 +45,7 @@ def test_specialised_water_matches_general_path():
     """Dropping the terms that are zero for water changes no bit of the result."""
     over = {"sph.dx": 0.01, "run.t_end": 0.02}
     fast, slow = _solver("dambreak_water", over), _solver("dambreak_water", over, general=True)
-    assert slow.scheme == sw.GENERAL and fast.scheme != slow.scheme
+    assert slow.scheme == sw.GENERAL | sw.SPLIT and fast.scheme != slow.scheme
     a, b = fast.run(), slow.run()
     assert a.steps == b.steps > 10
     for name in ("x", "y", "u", "v", "rho"):
@@ -68,9 +70,12 @@ def test_window_in_the_loop_matches_direct_evaluation():
     res = s.run()
     t = np.array([r[0] for r in res.rows if r[1] == "pressure_max"])
     every = s.window.interval
-    assert len(t) > 0.6 / every * 0.9
-    assert np.all(np.diff(t) >= every * (1 - 1e-6))
+    # one sample at the end of the first step reaching each due time k * interval (dt is
+    # about 3e-4 s here, longer than the interval): never two in one interval, no gap longer
+    # than an interval plus a step
+    assert np.all(np.diff(np.floor(t / every + 1e-6)) >= 1)
     assert np.all(np.diff(t) < every + 2 * res.dt_max)
+    assert len(t) > 0.6 / (every + res.dt_max)
     # the direct evaluation at the final state
     state = s.state()
     probe = WindowProbe("w", every, x_face=s.window.x_face, width=s.window.width,
