@@ -56,7 +56,9 @@ criteria, in the order they are tested:
     bed at t = 0.21 s raised E by 1.0 % for 3 ms, then E fell below its minimum again. Runs
     that diverge pass 5 % within milliseconds (c = 150 m/s, n = 20: 0.2, 0.8, 4.4, 25 % at
     5 ms intervals) or tens of them (c = 35 m/s, n = 20, dx = 2 cm: 0.9 to 3.6 % in 25 ms).
-    A particle at 100 m/s among the 1350 of the flume at dx = 1 cm is 40 %. Left out in
+    A particle at 100 m/s among the 1350 of the flume at dx = 1 cm is 40 %. The excess must
+    hold for ``energy_hold`` (0.05 s) of checks in a row, or pass ``energy_hard`` (20 %) at
+    once: growth, not a burst (the runs above pass 20 % within a few ms more). Left out in
     periodic domains, where a body force along the
     period does work that positions wrapped into the period cannot account for. The fastest
     particle is named.
@@ -88,7 +90,9 @@ class Limits:
     guard_window: int = 100        # steps the rate is taken over
     guard_events: int = 10         # fewer events than this never fail
     dt_floor: float = 0.05         # of the first time step
-    energy_tol: float = 0.05       # of M U^2 / 2
+    energy_tol: float = 0.05       # of M U^2 / 2 ...
+    energy_hold: float = 0.05      # s: ... held that long (a transient burst relaxes) ...
+    energy_hard: float = 0.2       # ... or at once above this
 
 
 @dataclass
@@ -260,6 +264,7 @@ class Monitor:
     limits: Limits = field(default_factory=Limits)
     dt0: float = 0.0
     energy_out: float = 0.0
+    energy_since: float = -1.0     # time the rise first passed energy_tol (-1: below it)
     history: deque = field(default_factory=lambda: deque([(0, 0.0, 0)]))
 
     @classmethod
@@ -342,7 +347,13 @@ class Monitor:
             e = float(val[KINETIC] + val[POTENTIAL] + val[ELASTIC] + val[PAST]) \
                 + self.energy_out
             rise = e - self.energy_min
-            if rise > lim.energy_tol * self.energy_scale:
+            above = rise > lim.energy_tol * self.energy_scale
+            if above and self.energy_since < 0.0:
+                self.energy_since = s.t
+            if not above:
+                self.energy_since = -1.0
+            if above and (s.t - self.energy_since >= lim.energy_hold
+                          or rise > lim.energy_hard * self.energy_scale):
                 return fail("energy", f"mechanical energy {rise / self.energy_scale:.3g} "
                             f"M U^2/2 above its running minimum (> {lim.energy_tol:g}, U = "
                             f"{self.u_ref:.3g} m/s); fastest particle, |u| = "
