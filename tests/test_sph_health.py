@@ -104,7 +104,8 @@ def test_guard_rate(solver):
     def advance(steps, clamps):
         solver.cnt[st.STEPS] += steps
         solver.acc[st.FSTEPS] += steps * n
-        solver.cnt[st.CLAMPS] += clamps
+        solver.cnt[st.CLAMPS] += 1000 * clamps  # contacts with a wall never count
+        solver.cnt[st.DEEP] += clamps  # crossings deeper than 0.1 h do
         return failure(solver)
 
     # a handful of guard events, as healthy runs have, over many short chunks: never fails
@@ -155,8 +156,24 @@ def test_energy_growth_without_a_source(solver):
     assert failure(solver) is None
     solver.u[:] = math.sqrt(2 * 0.055 * scale / m)
     solver.u[21] *= 1.01
+    assert failure(solver) is None  # above 5 %, but not yet for energy_hold (0.05 s)
+    solver.acc[st.T] += 0.06
     f = failure(solver)
     assert (f.criterion, f.particle) == ("energy", 21)
+
+
+def test_energy_burst_that_relaxes_passes_and_a_jump_fails_at_once(solver):
+    scale, m = solver.health.energy_scale, solver.m.sum()
+    solver.u[:] = math.sqrt(2 * 0.08 * scale / m)  # 8 %: a burst ...
+    assert failure(solver) is None
+    solver.acc[st.T] += 0.03
+    solver.u[:] = math.sqrt(2 * 0.02 * scale / m)  # ... gone within 0.03 s
+    assert failure(solver) is None
+    solver.acc[st.T] += 0.06
+    assert failure(solver) is None
+    solver.u[:] = math.sqrt(2 * 0.25 * scale / m)  # 25 % > energy_hard: at once
+    f = failure(solver)
+    assert f is not None and f.criterion == "energy"
 
 
 def test_energy_falls_freely_and_rises_only_from_its_minimum(solver):
@@ -169,7 +186,9 @@ def test_energy_falls_freely_and_rises_only_from_its_minimum(solver):
     assert (e0 - e1) / mon.energy_scale == pytest.approx(0.113, abs=0.003)
     solver.x[:] -= 0.2                       # 20 cm back up: a rise of 4.5 % < 5 %
     assert failure(solver) is None
-    solver.x[:] -= 0.05                      # 25 cm back: 5.6 % > 5 %
+    solver.x[:] -= 0.05                      # 25 cm back: 5.6 % > 5 % ...
+    assert failure(solver) is None
+    solver.acc[st.T] += 0.06                 # ... held for 0.06 s
     f = failure(solver)
     assert f is not None and f.criterion == "energy"
 
