@@ -18,7 +18,7 @@ Each probe has a name, an interval and ``sample(state, t) -> rows`` giving
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
