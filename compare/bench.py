@@ -11,7 +11,9 @@ quantity) beside a log-log plot of run time against error (``benchmarks/bench_er
 Parts (``--parts``): ``cost`` (ns per particle-step of ``slope20_h5``, 1 and 2 threads,
 explicit and implicit viscosity, peak RSS), ``pysph`` (PySPH's ``dam_break_2d`` WCSPH against
 our ``dambreak_water`` on PySPH's tank), ``solution`` (``slope20_h5`` for 10 s at dx = 6 mm;
-not in ``--quick``) and ``error`` (run time against error, ``compare.bench_error``).
+not in ``--quick``), ``error`` (run time against error, ``compare.bench_error``) and
+``specialise`` (the step loop specialised to the scene's switches against the general one,
+1 thread, with a bit-for-bit check of the results, ``compare.bench_specialise``).
 """
 from __future__ import annotations
 
@@ -32,10 +34,12 @@ RESERVOIR_AREA = 0.45 * 0.3  # m^2, slope20_h5: N ~ RESERVOIR_AREA / dx^2
 SIZES = (2500, 10000, 40000, 160000)
 SCHEMES = ("explicit", "implicit")
 THREADS = (1, 2)
-PARTS = ("cost", "pysph", "solution", "error")
+PARTS = ("cost", "pysph", "solution", "error", "specialise")
 MAX_BLOCK_STEPS = 250  # a timed block is at most this many steps (tiny scenes)
 PYSPH_PYTHON = os.environ.get("COMPARE_PYSPH_PYTHON", "/work/venvs/pysph/bin/python")
 PYSPH_DRIVER = Path(__file__).resolve().parents[1] / "benchmarks" / "pysph_dam_break.py"
+# (case, dx): dambreak_water at a / 38 (38 x 76 = 2,888 fluid particles), slope20_h5 coarse
+SPECIALISE_CASES = (("dambreak_water", 0.0015), ("slope20_h5", 0.01))
 
 
 @dataclass
@@ -54,6 +58,9 @@ class Plan:
     pysph_tf: float = 0.5
     error_t_end: float = 1.0       # s, slope20_h5 run time vs error
     vof_runs: tuple[Path, ...] = ()
+    specialise_cases: tuple[tuple[str, float], ...] = SPECIALISE_CASES
+    specialise_pset: float = 1.0e6  # particle-steps per timed block of the specialise part
+    specialise_blocks: int = 3      # timed blocks per child of the specialise part
     log: list[str] = field(default_factory=list)
 
     @classmethod
@@ -62,6 +69,7 @@ class Plan:
         if quick:
             base.repeats, base.pset, base.pysph_dx, base.pysph_tf = 3, 4.0e5, (0.03,), 0.2
             base.error_t_end = 0.5
+            base.specialise_pset, base.specialise_blocks = 1.5e5, 2
             base.parts = tuple(p for p in PARTS if p != "solution")
         for k, v in kw.items():
             if v is not None:
@@ -214,7 +222,7 @@ def bench_solution(plan: Plan, work: Path) -> dict[str, Any]:
 
 def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
     """Run the parts of ``plan`` and write BENCHMARKS.md, benchmarks.csv and the plot."""
-    from . import bench_error, bench_pysph, bench_report
+    from . import bench_error, bench_pysph, bench_report, bench_specialise
     started = time.time()
     load_before = os.getloadavg()
     results: dict[str, Any] = {"plan": plan, "started": started, "load_before": load_before}
@@ -228,6 +236,8 @@ def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
             results["error"] = bench_error.bench_error(plan, work)
         if "pysph" in plan.parts:
             results["pysph"] = bench_pysph.bench_pysph(plan, work)
+        if "specialise" in plan.parts:
+            results["specialise"] = bench_specialise.bench_specialise(plan, work)
     results["load_after"] = os.getloadavg()
     results["wall_s"] = time.time() - started
     return bench_report.write(results, out)

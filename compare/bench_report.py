@@ -197,6 +197,85 @@ def error_section(res: dict[str, Any], png: str | None) -> list[str]:
     return out
 
 
+def _saving(ratio: dict[str, float]) -> dict[str, float]:
+    """1 - ratio of a stats dict (its min from the ratio's max)."""
+    return {"median": 1 - ratio["median"], "min": 1 - ratio["max"], "max": 1 - ratio["min"],
+            "n": ratio["n"]}
+
+
+def _pct(s: dict[str, float]) -> str:
+    """median % (min to max) of a stats dict of fractions (a saving may be negative)."""
+    return f"{100 * s['median']:.1f} % ({100 * s['min']:.1f} to {100 * s['max']:.1f})"
+
+
+def _sw(names: list[str]) -> str:
+    return "+".join(names) or "(none)"
+
+
+def specialise_section(rows: list[dict[str, Any]]) -> list[str]:
+    """Markdown of part 5: the specialised step loop against the general one."""
+    out = ["## 5. Specialised step loop against the general path, 1 thread (stepping only)", "",
+           ("| case | fluid N | dx (mm) | path | switches | particles/step (fluid+ghost) | "
+            "ns / particle-step | CPU ns / particle-step | children x blocks x steps |"),
+           "|---" * 9 + "|"]
+    notes = []
+    for r in rows:
+        head = f"| `{r['case']}` | {r.get('fluid_particles', '-')} | {1e3 * r['dx']:.2f} |"
+        if not r["ok"]:
+            out.append(f"{head} failed: {_clean(r['error'], 100)} ||||||")
+            notes.append(f"- `{r['case']}`: failed: {_clean(r['error'], 200)}.")
+            continue
+        if r["same_switches"]:
+            out.append(f"{head} both | {_sw(r['switches']['general'])} | - | - | - | "
+                       "not timed |")
+            notes.append(f"- `{r['case']}`: the scene's own switches are already those of the "
+                         f"general path ({_sw(r['switches']['general'])}), so both paths run the "
+                         "same compiled kernel: nothing to save, nothing timed.")
+            continue
+        for path in ("specialised", "general"):
+            out.append(f"{head} {path} | {_sw(r['switches'][path])} | "
+                       f"{_f(r[f'{path}_particles']['median'], '{:.0f}')} | "
+                       f"{_mmm(r[f'{path}_wall'])} | {_mmm(r[f'{path}_cpu'])} | "
+                       f"{r[f'{path}_wall']['n']} x {r['blocks']} x {r['steps']} |")
+        rw, rc = r["ratio_wall"], r["ratio_cpu"]
+        notes.append(f"- `{r['case']}`, N = {r['fluid_particles']}: specialised / general, per "
+                     f"pair of children, median (min-max) over {rw['n']} pairs: wall "
+                     f"{_mmm(rw, '{:.3f}')}, CPU {_mmm(rc, '{:.3f}')}; saving (1 - ratio): wall "
+                     f"{_pct(_saving(rw))}, CPU {_pct(_saving(rc))}.")
+        steps = "/".join(str(k) for k in r["steps_total"]) or "?"
+        n_dig = {p: len(r["digests"][p]) for p in ("specialised", "general")}
+        if r["identical"]:
+            notes.append(f"  Results: identical. After {steps} steps every child of both paths "
+                         "ended with the same sha256 of the bytes of x, y, u, v, rho and rho_acc "
+                         "(bit for bit the same state).")
+        else:
+            diff = r.get("difference")
+            what = (", ".join(f"{k} {v:.3g}" for k, v in diff.items())
+                    if isinstance(diff, dict) else str(diff))
+            notes.append(f"  Results: DIFFER. Distinct final-state digests: {n_dig['specialised']} "
+                         f"specialised, {n_dig['general']} general, after {steps} steps; "
+                         f"largest absolute difference, first pair: {what}.")
+        if not r["repeatable"]:
+            notes.append("  Children of the same path did not all end in the same state (the "
+                         "runs are not repeatable).")
+        if r.get("errors"):
+            notes.append(f"  Failed children: {_clean('; '.join(r['errors']), 200)}.")
+        lb, la = r["load_before"], r["load_after"]
+        notes.append(f"  Load average (1, 5, 15 min) before this case: {lb[0]:.2f} {lb[1]:.2f} "
+                     f"{lb[2]:.2f}, after: {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}.")
+    method = ("Median (min-max) over the children; a child's cost is the median of its timed "
+              "blocks. The general path is `Solver(..., general=True)`: every switch of "
+              "`sph.scheme.GENERAL` on, the terms that are zero for the scene computed anyway. "
+              "One warm-up child of each path ran first (numba compile or cache load "
+              "excluded), then pairs of children alternating the order (specialised first, "
+              "then general first, ...), each child one thread, untimed steps, then its timed "
+              "blocks. The ratio is taken within each pair, so both paths of a pair saw about "
+              "the same machine load; CPU time (`time.process_time`) is less sensitive to that "
+              "load than wall time.")
+    out += ["", method, "", *notes]
+    return out + [""]
+
+
 def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
     """Tidy rows: section, case, code, config, threads, quantity, median, min, max, n."""
     rows: list[list[Any]] = []
@@ -238,6 +317,23 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
                 add("error", case, r["code"], cfg, par, "wall_per_sim_s", r["wall_per_sim_s"])
                 for k, v in r["errors"].items():
                     add("error", case, r["code"], cfg, par, k, v)
+    for r in results.get("specialise") or []:
+        if not r["ok"]:
+            continue
+        base = f"N={r['fluid_particles']};dx={r['dx']:.6g}"
+        if r["same_switches"]:
+            add("specialise", r["case"], "sph", f"{base};same kernel", 1, "same_switches", 1)
+            continue
+        for path in ("specialised", "general"):
+            for q, key in (("ns_per_particle_step", "wall"), ("cpu_ns_per_particle_step", "cpu"),
+                           ("particles_per_step", "particles")):
+                add("specialise", r["case"], "sph", f"{base};{path}", 1, q, r[f"{path}_{key}"])
+        cfg = f"{base};specialised/general"
+        for q in ("wall", "cpu"):
+            add("specialise", r["case"], "sph", cfg, 1, f"ratio_{q}", r[f"ratio_{q}"])
+            add("specialise", r["case"], "sph", cfg, 1, f"saving_{q}",
+                _saving(r[f"ratio_{q}"]))
+        add("specialise", r["case"], "sph", cfg, 1, "states_identical", int(r["identical"]))
     return rows
 
 
@@ -272,6 +368,8 @@ def write(results: dict[str, Any], out: Path) -> dict[str, Any]:
         md += solution_section(results["solution"])
     if results.get("error"):
         md += error_section(results["error"], png)
+    if results.get("specialise"):
+        md += specialise_section(results["specialise"])
     text = "\n".join(md).rstrip() + "\n"
     atomic_write_text(out / "BENCHMARKS.md", text)
     buf = io.StringIO()

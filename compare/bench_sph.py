@@ -9,7 +9,12 @@
   ``time.perf_counter`` (wall) and ``time.process_time`` (CPU of all threads: on a shared
   machine it shows the cost apart from the waiting). Per block: wall and CPU time,
   particle-steps (fluid + ghost) and fluid particle-steps, from the solver's own counters;
-  no probe is sampled.
+  no probe is sampled. ``general: true`` runs the unspecialised step loop
+  (``Solver(..., general=True)``: every switch of ``sph.scheme.GENERAL`` on). The result names
+  the switches of the loop that ran and ``state_sha256``, a digest of the state after the last
+  block (step count, time and the float64 bytes of x, y, u, v, rho and the density-smoothing
+  accumulator rho_acc): two runs of the same steps agree in it only if they agree in every
+  bit; ``state_out`` (a path) also saves that state (``.npz``) for a max-abs-difference check.
 - ``"run"``: a whole case run through ``compare.sph_adapter.run_case`` into ``out`` (series,
   run.json); the wall time is the adapter's (the stepping and probe loop, not setup).
 
@@ -19,6 +24,7 @@ before any particle exists).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import resource
 import sys
@@ -45,15 +51,30 @@ def _last_dt(solver: Any) -> float:
     return float(solver.acc[st.DT_LOG])
 
 
+STATE_FIELDS = ("x", "y", "u", "v", "rho", "rho_acc")
+
+
+def state_digest(solver: Any) -> str:
+    """sha256 of the step count, the time and the float64 bytes of ``STATE_FIELDS``."""
+    import numpy as np
+    h = hashlib.sha256(f"{solver.steps};{solver.t!r}".encode())
+    for name in STATE_FIELDS:
+        h.update(np.ascontiguousarray(getattr(solver, name), dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
 def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
     """Time blocks of the step loop of one scene (see the module docstring)."""
+    import numpy as np
+
+    from sph import scheme as sw
     from sph.solver import Solver
 
     from .sph_adapter import scene_of
     t0 = time.perf_counter()
     case = cases.get(spec["case"], spec.get("overrides", {}))
     scene = scene_of(case)
-    solver = Solver(scene, [], threads=int(spec["threads"]))
+    solver = Solver(scene, [], threads=int(spec["threads"]), general=bool(spec.get("general")))
     setup = time.perf_counter() - t0
     t_end = scene.t_end
     t0 = time.perf_counter()
@@ -70,10 +91,13 @@ def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
             break  # the run reached its end time
         blocks.append({"wall_s": wall, "cpu_s": cpu, "steps": s1 - s0, "particle_steps": p1 - p0,
                        "fluid_particle_steps": f1 - f0, "solver_iterations": i1 - i0})
+    if spec.get("state_out"):
+        np.savez(spec["state_out"], **{k: getattr(solver, k) for k in STATE_FIELDS})
     return {"fluid_particles": int(scene.n), "setup_s": setup, "warm_s": warm,
             "dx": case.sph.dx, "h": scene.numerics.h, "t_reached": solver.t,
             "dt_last": _last_dt(solver),
-            "blocks": blocks, "peak_rss_kb": _peak_rss_kb()}
+            "blocks": blocks, "peak_rss_kb": _peak_rss_kb(), "steps_total": solver.steps,
+            "switches": sw.describe(solver.scheme), "state_sha256": state_digest(solver)}
 
 
 def measure_run(spec: dict[str, Any]) -> dict[str, Any]:

@@ -43,3 +43,90 @@ def test_tiny_quick_bench_writes_table_and_csv(tmp_path, capsys):
     for r in cost:
         lo, med, hi = float(r["min"]), float(r["median"]), float(r["max"])
         assert math.isfinite(med) and 0 < lo <= med <= hi
+
+
+SPECIALISED = ["viscous", "split"]
+GENERAL = ["viscous", "variable_mu", "obstacles", "diffusion", "split"]
+
+
+def _fake_sph_child(calls, differ=False):
+    """A stand-in for ``compare.bench.sph_child`` in the specialise part: fixed costs (general
+    1000 ns, specialised 900 ns per particle-step; CPU 800 and 600), switch words as a water
+    scene's (slope20_h5: the general ones on both paths) and a state digest per path."""
+    import numpy as np
+
+    def child(spec, timeout=7200.0):
+        calls.append(spec)
+        general = spec["general"]
+        same = spec["case"] == "slope20_h5"
+        ps = 3000.0 * spec["steps"]
+        wall, cpu = (1000e-9, 800e-9) if general else (900e-9, 600e-9)
+        blocks = [{"wall_s": wall * ps, "cpu_s": cpu * ps, "steps": spec["steps"],
+                   "particle_steps": ps, "fluid_particle_steps": 0.9 * ps,
+                   "solver_iterations": 0} for _ in range(spec["repeats"])]
+        x = np.arange(5.0) + (1e-12 if general and differ else 0.0)
+        if spec.get("state_out"):
+            np.savez(spec["state_out"], **{k: x for k in ("x", "y", "u", "v", "rho", "rho_acc")})
+        res = {"fluid_particles": 2888, "blocks": blocks, "switches":
+               GENERAL if general or same else SPECIALISED,
+               "steps_total": spec["warm_steps"] + spec["steps"] * spec["repeats"],
+               "state_sha256": "g" if general and differ else "s"}
+        return {"ok": True, "result": res, "rss_kb": 1000, "wall_s": 1.0, "error": ""}
+    return child
+
+
+def _specialise_run(tmp_path, monkeypatch, differ=False):
+    from compare import bench
+    calls = []
+    monkeypatch.setattr(bench, "sph_child", _fake_sph_child(calls, differ))
+    plan = bench.Plan.make(True, parts=("specialise",))
+    out = tmp_path / "out"
+    bench.run_bench(plan, out)
+    with open(out / "benchmarks" / "benchmarks.csv", newline="") as f:
+        table = [r for r in csv.DictReader(f) if r["section"] == "specialise"]
+    return plan, calls, (out / "BENCHMARKS.md").read_text(), table
+
+
+def test_specialise_part_plan_report_and_csv(tmp_path, monkeypatch):
+    """Warm-ups of both paths first, then alternating pairs at 1 thread with the same steps;
+    the report gives the same-run saving and says the states matched (faked children: no
+    timing is measured here)."""
+    from compare import bench
+    assert "specialise" in bench.Plan.make(True).parts and "specialise" in bench.PARTS
+    plan, calls, md, table = _specialise_run(tmp_path, monkeypatch)
+    water = [c for c in calls if c["case"] == "dambreak_water"]
+    assert all(c["threads"] == 1 and c["overrides"]["sph.threads"] == 1 for c in calls)
+    assert water[0]["overrides"]["sph.dx"] == 0.0015
+    assert [c["general"] for c in water[:2]] == [False, True]  # the warm-ups
+    assert all(c["steps"] == 1 for c in water[:2])
+    timed = water[2:]
+    assert len(timed) == 2 * plan.repeats
+    assert [c["general"] for c in timed] == [False, True, True, False, False, True][:len(timed)]
+    assert len({(c["steps"], c["warm_steps"], c["repeats"]) for c in timed}) == 1
+    assert sum("state_out" in c for c in timed) == 2  # the first pair keeps its states
+    # slope20_h5: both paths have the same switches, so only the warm-ups ran
+    assert [c["general"] for c in calls if c["case"] == "slope20_h5"] == [False, True]
+    assert "## 5. Specialised step loop against the general path" in md
+    assert "Results: identical." in md and "same compiled kernel" in md
+    assert "saving (1 - ratio): wall 10.0 % (10.0 to 10.0), CPU 25.0 % (25.0 to 25.0)" in md
+    lines = [ln for ln in md.splitlines() if ln.startswith("| `dambreak_water`")]
+    assert [ln.split("|")[4].strip() for ln in lines] == ["specialised", "general"]
+    assert lines[0].split("|")[5].strip() == "viscous+split"
+    q = {(r["case"], r["config"].split(";")[-1], r["quantity"]): r for r in table}
+    assert float(q["dambreak_water", "specialised/general", "saving_wall"]["median"]) == \
+        pytest.approx(0.1)
+    assert float(q["dambreak_water", "specialised/general", "ratio_cpu"]["median"]) == \
+        pytest.approx(0.75)
+    assert q["dambreak_water", "specialised/general", "states_identical"]["median"] == "1"
+    assert float(q["dambreak_water", "general", "ns_per_particle_step"]["median"]) == \
+        pytest.approx(1000.0)
+    assert q["dambreak_water", "specialised", "ns_per_particle_step"]["n"] == str(plan.repeats)
+    assert q["slope20_h5", "same kernel", "same_switches"]["median"] == "1"
+
+
+def test_specialise_part_reports_differing_states(tmp_path, monkeypatch):
+    _, _, md, table = _specialise_run(tmp_path, monkeypatch, differ=True)
+    assert "Results: DIFFER." in md and "Results: identical" not in md
+    assert "x 1e-12" in md  # the largest absolute difference of the first pair
+    row = [r for r in table if r["quantity"] == "states_identical"]
+    assert [r["median"] for r in row] == ["0"]
