@@ -89,7 +89,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "eta_factor": (float, 0.1, "eta = eta_factor * h in the artificial viscosity"),
         "viscous_scheme": (str, "explicit", "explicit | implicit (backward Euler, no viscous dt limit)"),
         "viscous_operator": (str, "laplacian", "laplacian (Morris 1997, default) | stress (the paper's sigma form)"),
-        "density_diffusion": (float, 0.0, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
+        "density_diffusion": (float, 0.1, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
         "ghost_velocity": (str, "split", "split (free-slip image in continuity; Adami 2012) | no_slip (paper)"),
         "threads": (int, 0, "numba threads; 0 = all cores"),
     },

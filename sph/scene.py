@@ -29,7 +29,7 @@ class Numerics:
     background_pressure: float = 0.0
     viscous_operator: str = "laplacian"  # "laplacian" (Morris 1997) or "stress" (the paper's)
     viscous_scheme: str = "explicit"     # "explicit" or "implicit" (laplacian only)
-    density_diffusion: float = 0.0       # delta of Molteni & Colagrossi (2009); 0 = the paper
+    density_diffusion: float = 0.1       # delta of Molteni & Colagrossi (2009); 0 = the paper
     # "split": ghosts carry the free-slip image of the velocity in continuity and artificial
     # viscosity, the no-slip one in the viscous term (Adami et al. 2012); "no_slip": the paper's
     ghost_velocity: str = "split"

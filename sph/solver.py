@@ -143,7 +143,8 @@ class Solver:
             reason, ng = sw.compiled_for(st.run_steps, args, self.scheme)(*args, self.scheme)
             self._drain_window()
             max_steps -= self.steps - before
-            self.ghosts_last = ng
+            if self.steps > before:  # a call that only drained the window built no ghosts
+                self.ghosts_last = ng
             if getattr(self, "health", None) is not None:  # raises health.BlowUp
                 self.health.check(self, reason)
             if reason == st.NOT_FINITE:

@@ -322,15 +322,17 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     count, nbr, pdx, pdy, pf = work[:5]
     dudt, dvdt = work[8], work[9]
     for _step in range(max_steps):
+        # a full window buffer is drained by the caller before the neighbourhood is built
+        sample = (scheme & WINDOW) != 0 and acc[T] >= win[W_NEXT] - 1e-9
+        if sample and win[W_COUNT] >= wbuf.shape[0]:
+            return WINDOW_FULL, ng_last
         X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS = rates(
             x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt, acc,
             work, scheme)
         n_all = X.shape[0]
         ng_last = n_all - nf
         if scheme & WINDOW:
-            if acc[T] >= win[W_NEXT] - 1e-9:
-                if win[W_COUNT] >= wbuf.shape[0]:
-                    return WINDOW_FULL, ng_last
+            if sample:
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], grid, start, order, win, wbuf)
         momentum(nf, U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA],
                  prm[ETA2], prm[GX], prm[GY], count, nbr, pdx, pdy, pf, mu_all, dudt, dvdt,

@@ -90,11 +90,14 @@ def test_spread_and_claim_on_known_rows():
 
 @pytest.mark.slow
 def test_tiny_grid_maps_a_stable_run_and_a_blow_up(tmp_path, capsys):
-    """cfl 0.25 (the default) and 4 on the flume at dx = 2 cm for 0.15 s: the second takes time
-    steps up to 16 times the stable acoustic one and must be stopped by sph.health."""
+    """cfl 0.25 (the default) and 4 on the flume at dx = 2 cm for 0.15 s, with the paper's
+    density (no delta-SPH): the second takes time steps up to 16 times the stable acoustic one
+    and must be stopped by sph.health. (With delta-SPH, the default, cfl = 4 to 16 runs to
+    0.15 s: the force limit then binds at about 3 times the acoustic step.)"""
     out = tmp_path / "stress"
     argv = ["stress", "--case", "slope20_h5", "--grid", "cfl=0.25,4", "--set", "sph.dx=0.02",
-            "--set", "run.t_end=0.15", "--out", str(out), "--workers", "1"]
+            "--set", "run.t_end=0.15", "--set", "sph.density_diffusion=0", "--out", str(out),
+            "--workers", "1"]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "[2/2]" in printed and "blew up at t = " in printed

@@ -220,13 +220,14 @@ def test_blow_up_pickles_with_its_failure():
 
 @pytest.mark.slow
 def test_real_run_blows_up_with_one_line_and_its_files(tmp_path, capsys):
-    """cfl = 4 with the implicit viscous scheme (the explicit viscous limit would bind): time
+    """cfl = 4 with the implicit viscous scheme (the explicit viscous limit would bind) and the
+    paper's density (no delta-SPH, which keeps even this run stable to 0.2 s): time
     steps up to 16 times the stable acoustic one (the force limit binds too); the energy grows
     (0.18 M U^2/2 by 0.08 s when let run): the run must stop within 0.2 s."""
     out = tmp_path / "runs"
     code = main(["run", "--case", "slope20_h5", "--code", "sph", "--dx", "0.02", "--t-end",
                  "0.2", "--set", "sph.cfl=4", "--set", "sph.viscous_scheme=implicit", "--set",
-                 "sph.threads=1", "--set", "run.snapshot_interval=0", "--out", str(out),
+                 "sph.density_diffusion=0", "--set", "sph.threads=1", "--set", "run.snapshot_interval=0", "--out", str(out),
                  "--quiet"])
     err = capsys.readouterr().err
     assert code == 3

@@ -31,12 +31,16 @@ def test_switches_drop_terms_that_cannot_apply():
 
 def test_scene_switches():
     water = _solver("dambreak_water", {"run.t_end": 0.01})
-    # Newtonian: no apparent viscosity, no obstacle, no window; split ghost velocity (default)
-    assert water.scheme == sw.VISCOUS | sw.SPLIT
+    # Newtonian: no apparent viscosity, no obstacle, no window; split ghost velocity and
+    # delta-SPH (defaults)
+    assert water.scheme == sw.VISCOUS | sw.SPLIT | sw.DIFFUSION
+    paper = _solver("dambreak_water", {"run.t_end": 0.01, "sph.density_diffusion": 0.0,
+                                       "sph.ghost_velocity": "no_slip"})
+    assert paper.scheme == sw.VISCOUS
     flume = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.01,
                                    "sph.viscous_scheme": "implicit"})
     assert flume.scheme == (sw.VISCOUS | sw.IMPLICIT | sw.VARIABLE_MU | sw.OBSTACLES | sw.WINDOW
-                            | sw.SPLIT)
+                            | sw.SPLIT | sw.DIFFUSION)
     ref = _solver("slope20_h0", {"sph.dx": 0.02, "run.t_end": 0.01})
     assert not ref.scheme & sw.OBSTACLES and ref.scheme & sw.WINDOW  # the reference window only
 
@@ -78,7 +82,8 @@ def test_window_in_the_loop_matches_direct_evaluation():
     assert len(t) > 0.6 / (every + res.dt_max)
     # the direct evaluation at the final state
     state = s.state()
-    probe = WindowProbe("w", every, x_face=s.window.x_face, width=s.window.width,
+    # three window widths: at dx = 2 cm the 12 mm window can be empty at a given instant
+    probe = WindowProbe("w", every, x_face=s.window.x_face, width=3 * s.window.width,
                         height=s.window.height)
     rows = {q: v for _, q, _, v in probe.sample(state)}
     xf, yf, pf = state.x[: state.nf], state.y[: state.nf], state.p[: state.nf]
