@@ -11,7 +11,8 @@ after the explicit part of the step, u*, is corrected by solving
 (backward Euler in the viscous term, viscosity lagged at the start of the step). A ghost's
 velocity is its parent's times the ghost's sign (-u for a no-slip mirror), so the unknowns are
 the fluid velocities only. The matrix is symmetric positive definite; it is solved by
-conjugate gradients with a Jacobi preconditioner (Saad 2003, ch. 9), started from u*.
+conjugate gradients with a Jacobi preconditioner (Saad 2003, ch. 9), started from u*; the two
+velocity components share the matrix, so they are iterated together.
 """
 from __future__ import annotations
 
@@ -49,68 +50,88 @@ def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pdx, pdy, pf, c
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _apply(col, coef, diag, x, out):
-    """out = A x with A = diag - off-diagonal weights."""
-    for a in prange(x.shape[0]):
-        acc = diag[a] * x[a]
+def _apply2(col, coef, diag, xu, xv, ou, ov):
+    """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights: one pass over the matrix
+    for both velocity components."""
+    for a in prange(xu.shape[0]):
+        da = diag[a]
+        su, sv = da * xu[a], da * xv[a]
         for k in range(col.shape[1]):
             j = col[a, k]
             if j < 0:
                 break
-            acc -= coef[a, k] * x[j]
-        out[a] = acc
+            cw = coef[a, k]
+            su -= cw * xu[j]
+            sv -= cw * xv[j]
+        ou[a], ov[a] = su, sv
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _pcg(col, coef, diag, b, x, tol, max_iter):
-    """Jacobi-preconditioned conjugate gradients for A x = b, x holding the first guess.
+def _pcg2(col, coef, diag, bu, bv, xu, xv, tol, max_iter):
+    """Jacobi-preconditioned conjugate gradients for A xu = bu and A xv = bv together.
 
-    A is symmetric positive definite: the pair weights are symmetric, and a ghost's weight
-    equals that of the mirror pair. Stops when every residual, scaled by its diagonal, is
-    below ``tol``. Returns the iterations. The vector updates and dot products are parallel
-    loops too (a serial tail would cap the speed-up of two threads).
+    Two independent CG recurrences (each its own alpha and beta) share every matrix pass and
+    parallel loop. A is symmetric positive definite: the pair weights are symmetric, and a
+    ghost's weight equals that of the mirror pair. Stops when every residual of both, scaled
+    by its diagonal, is below ``tol``; a component that has converged is frozen (its step
+    length set to zero). Returns the iterations.
     """
-    n = b.shape[0]
-    r, z, p, ap = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    _apply(col, coef, diag, x, ap)
-    rz = 0.0
+    n = bu.shape[0]
+    ru, zu, pu, qu = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    rv, zv, pv, qv = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    _apply2(col, coef, diag, xu, xv, qu, qv)
+    rzu = 0.0
+    rzv = 0.0
+    wu = 0.0
+    wv = 0.0
     for a in prange(n):
-        r[a] = b[a] - ap[a]
-        z[a] = r[a] / diag[a]
-        p[a] = z[a]
-        rz += r[a] * z[a]
+        ru[a], rv[a] = bu[a] - qu[a], bv[a] - qv[a]
+        zu[a], zv[a] = ru[a] / diag[a], rv[a] / diag[a]
+        pu[a], pv[a] = zu[a], zv[a]
+        rzu += ru[a] * zu[a]
+        rzv += rv[a] * zv[a]
+        wu = max(wu, abs(zu[a]))
+        wv = max(wv, abs(zv[a]))
     for it in range(max_iter):
-        worst = 0.0
-        for a in prange(n):
-            worst = max(worst, abs(z[a]))
-        if worst < tol:
+        if wu < tol and wv < tol:
             return it
-        _apply(col, coef, diag, p, ap)
-        pap = 0.0
+        _apply2(col, coef, diag, pu, pv, qu, qv)
+        pqu = 0.0
+        pqv = 0.0
         for a in prange(n):
-            pap += p[a] * ap[a]
-        alpha = rz / pap
-        rz_new = 0.0
+            pqu += pu[a] * qu[a]
+            pqv += pv[a] * qv[a]
+        au = rzu / pqu if wu >= tol and pqu > 0.0 else 0.0
+        av = rzv / pqv if wv >= tol and pqv > 0.0 else 0.0
+        rzu_new = 0.0
+        rzv_new = 0.0
+        wu = 0.0
+        wv = 0.0
         for a in prange(n):
-            x[a] += alpha * p[a]
-            r[a] -= alpha * ap[a]
-            z[a] = r[a] / diag[a]
-            rz_new += r[a] * z[a]
-        beta = rz_new / rz
-        rz = rz_new
+            xu[a] += au * pu[a]
+            xv[a] += av * pv[a]
+            ru[a] -= au * qu[a]
+            rv[a] -= av * qv[a]
+            zu[a], zv[a] = ru[a] / diag[a], rv[a] / diag[a]
+            rzu_new += ru[a] * zu[a]
+            rzv_new += rv[a] * zv[a]
+            wu = max(wu, abs(zu[a]))
+            wv = max(wv, abs(zv[a]))
+        bu_ = rzu_new / rzu if au != 0.0 and rzu > 0.0 else 0.0
+        bv_ = rzv_new / rzv if av != 0.0 and rzv > 0.0 else 0.0
+        rzu, rzv = rzu_new, rzv_new
         for a in prange(n):
-            p[a] = z[a] + beta * p[a]
+            pu[a] = zu[a] + bu_ * pu[a]
+            pv[a] = zv[a] + bv_ * pv[a]
     return max_iter
 
 
 @njit(cache=True, parallel=True, inline="always")
 def solve(u_star, v_star, col, coef, diag, u, v, tol, max_iter):
     """Solve the viscous system for (u, v) from (u*, v*), starting from u*; the tolerance is
-    relative to the largest speed. Returns the larger iteration count of the two."""
+    relative to the largest speed. Returns the iterations (both components together)."""
     scale = 1e-12
     for a in range(u_star.shape[0]):
         u[a], v[a] = u_star[a], v_star[a]
         scale = max(scale, abs(u_star[a]), abs(v_star[a]))
-    iu = _pcg(col, coef, diag, u_star, u, tol * scale, max_iter)
-    iv = _pcg(col, coef, diag, v_star, v, tol * scale, max_iter)
-    return max(iu, iv)
+    return _pcg2(col, coef, diag, u_star, v_star, u, v, tol * scale, max_iter)
