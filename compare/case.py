@@ -87,7 +87,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "viscous_factor": (float, 0.125, "viscous limit: dt <= f rho h^2 / mu"),
         "alpha": (float, 0.01, "Monaghan artificial viscosity a"),
         "eta_factor": (float, 0.1, "eta = eta_factor * h in the artificial viscosity"),
-        "viscous_scheme": (str, "explicit", "explicit | implicit (backward Euler, no viscous dt limit)"),
+        "viscous_scheme": (str, "auto", "auto (implicit where the explicit viscous dt limit would bind) | explicit (the paper) | implicit (backward Euler)"),
         "viscous_operator": (str, "laplacian", "laplacian (Morris 1997, default) | stress (the paper's sigma form)"),
         "density_diffusion": (float, 0.1, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
         "ghost_velocity": (str, "split", "split (free-slip image in continuity; Adami 2012) | no_slip (paper)"),
@@ -361,8 +361,8 @@ def _validate(d: dict[str, dict[str, Any]]) -> None:
     n_est = (res["length"] / sph["dx"]) * (res["depth"] / sph["dx"])
     if n_est > 5e6:
         raise CaseError(f"sph.dx = {sph['dx']} m would need {n_est:.3g} particles (limit 5e6)")
-    if sph["viscous_scheme"] not in ("explicit", "implicit"):
-        raise CaseError(f"sph.viscous_scheme must be explicit or implicit, "
+    if sph["viscous_scheme"] not in ("auto", "explicit", "implicit"):
+        raise CaseError(f"sph.viscous_scheme must be auto, explicit or implicit, "
                         f"got {sph['viscous_scheme']!r}")
     if sph["viscous_scheme"] == "implicit" and sph["viscous_operator"] != "laplacian":
         raise CaseError("sph.viscous_scheme = implicit needs sph.viscous_operator = laplacian")

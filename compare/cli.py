@@ -122,7 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="fewer repeats, short runs, no "
                        "10 s time to solution")
     bench.add_argument("--out", type=Path, help="output folder (default: the repo root)")
-    bench.add_argument("--parts", help="comma-separated: cost,pysph,solution,error")
+    bench.add_argument("--parts", help="comma-separated: cost,pysph,specialise,solution,error")
     bench.add_argument("--sizes", help="fluid particle counts of the cost part, comma-separated")
     bench.add_argument("--threads", help="thread counts, comma-separated (default 1,2)")
     bench.add_argument("--repeats", type=int, help="timed repeats per measurement")

@@ -28,7 +28,9 @@ class Numerics:
     eta_factor: float = 0.1         # eta = eta_factor h
     background_pressure: float = 0.0
     viscous_operator: str = "laplacian"  # "laplacian" (Morris 1997) or "stress" (the paper's)
-    viscous_scheme: str = "explicit"     # "explicit" or "implicit" (laplacian only)
+    # "explicit", "implicit" (laplacian only), or "auto": implicit where the explicit viscous
+    # limit is shorter than the acoustic one (see ``viscous_scheme_for``)
+    viscous_scheme: str = "auto"
     density_diffusion: float = 0.1       # delta of Molteni & Colagrossi (2009); 0 = the paper
     # "split": ghosts carry the free-slip image of the velocity in continuity and artificial
     # viscosity, the no-slip one in the viscous term (Adami et al. 2012); "no_slip": the paper's
@@ -37,6 +39,28 @@ class Numerics:
     @property
     def h(self) -> float:
         return self.h_factor * self.dx
+
+
+def viscous_scheme_for(numerics: Numerics, rheology: Rheology, density: float) -> str:
+    """The viscous time integration a scene needs: ``"implicit"`` or ``"explicit"``.
+
+    ``"auto"`` resolves to implicit when the explicit viscous limit
+    dt_nu = f_nu rho0 h^2 / mu_bound would be shorter than the acoustic one at rest,
+    dt_c = cfl h / c (the acoustic step only shrinks as the flow speeds up, so it stays the
+    binding limit of the implicit run), and to explicit otherwise: the flume's mu_max =
+    1000 Pa s gives dt_nu = 1.3e-5 s against dt_c = 9e-5 s at dx = 6 mm; water's dt_nu is
+    hours. The implicit scheme needs the Laplacian viscous operator; the stress form stays
+    explicit.
+    """
+    if numerics.viscous_scheme != "auto":
+        return numerics.viscous_scheme
+    mu = rheology.mu_bound
+    if rheology.is_inviscid or numerics.viscous_operator != "laplacian" or not mu > 0.0:
+        return "explicit"
+    h = numerics.h
+    dt_nu = numerics.viscous_factor * density * h * h / mu
+    dt_c = numerics.cfl * h / numerics.sound_speed
+    return "implicit" if dt_nu < dt_c else "explicit"
 
 
 @dataclass
@@ -61,6 +85,11 @@ class Scene:
     @property
     def n(self) -> int:
         return len(self.x)
+
+    @property
+    def viscous_scheme(self) -> str:
+        """``"explicit"`` or ``"implicit"``: ``numerics.viscous_scheme`` with "auto" resolved."""
+        return viscous_scheme_for(self.numerics, self.rheology, self.density)
 
     def pressure(self) -> np.ndarray:
         """P = P0 + c^2 (rho - rho0)."""

@@ -80,7 +80,7 @@ class Solver:
         self.wbuf = np.zeros((st.WINDOW_ROWS if self.window else 1, 5))
         self.scheme = sw.switches(
             viscous=viscous, stress=num.viscous_operator == "stress",
-            implicit=num.viscous_scheme == "implicit",
+            implicit=scene.viscous_scheme == "implicit",
             variable_mu=not scene.rheology.is_newtonian, obstacles=len(d.obstacles) > 0,
             diffusion=num.density_diffusion > 0.0, window=self.window is not None,
             split=num.ghost_velocity == "split")

@@ -27,7 +27,10 @@ def test_output_layout(flume_run):
     for key in ("case", "dx", "fluid_particles_initial", "ghost_particles_last", "steps",
                 "wall_time_s", "particle_steps_per_s", "binding_limit", "versions"):
         assert key in meta, key
-    assert meta["binding_limit"] == "viscous"  # mu_max = 1000 Pa s: explicit viscous limit
+    # mu_max = 1000 Pa s: the explicit viscous limit would bind, so "auto" runs the implicit
+    # scheme, and the acoustic limit binds
+    assert meta["viscous_scheme"] == "implicit" and meta["viscous_scheme_asked"] == "auto"
+    assert meta["binding_limit"] == "acoustic"
     assert meta["t_end"] == pytest.approx(T_END)
     final = meshio.read(flume_run / "final.vtu")
     for field in ("pressure", "velocity", "density", "viscosity"):

@@ -96,3 +96,18 @@ def test_window_in_the_loop_matches_direct_evaluation():
     ys = ys[ys < probe.height]
     sums = state.kernel_sums(np.full_like(ys, probe.x_face), ys, state.p)
     assert rows["force"] == pytest.approx(sums[:, 1].sum() * dy, rel=1e-12)
+
+
+def test_auto_viscous_scheme_is_implicit_where_the_viscous_limit_would_bind():
+    """"auto" (the default): the flume (mu_max = 1000 Pa s) goes implicit, water explicit; an
+    explicit choice is kept; the stress operator has no implicit form."""
+    def scheme_of(name, **over):
+        return scene_of(cases.get(name, {"sph.dx": 0.02, **over})).viscous_scheme
+    assert scheme_of("slope20_h5") == "implicit"
+    assert scheme_of("dambreak_water", **{"sph.dx": 0.01}) == "explicit"
+    assert scheme_of("slope20_h5", **{"sph.viscous_scheme": "explicit"}) == "explicit"
+    assert scheme_of("slope20_h5", **{"sph.viscous_operator": "stress"}) == "explicit"
+    # the limits themselves: dt_nu = 0.125 rho h^2 / mu against dt_c = cfl h / c
+    lo = 0.125 * 2000 * 0.024 ** 2 / (0.25 * 0.024 / 20)  # mu at which they cross, dx 2 cm
+    assert scheme_of("slope20_h5", **{"fluid.viscosity_max": 0.9 * lo}) == "explicit"
+    assert scheme_of("slope20_h5", **{"fluid.viscosity_max": 1.1 * lo}) == "implicit"
