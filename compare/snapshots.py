@@ -171,6 +171,9 @@ def render_image(fr: Frame, box: tuple[float, float, float, float], clim: tuple[
     """The particles and the VOF contour of one frame as an RGB image covering ``box``
     exactly (x0, x1, y0, y1 in metres; y stretched by EXAGGERATION to square pixels)."""
     import pyvista as pv
+    from vtkmodules.vtkCommonCore import vtkLogger
+    # VTK tries an X display before EGL and logs a warning users cannot act on
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
     pv.OFF_SCREEN = True
     x0, x1, y0, y1 = box
     e = EXAGGERATION
