@@ -355,8 +355,8 @@ def write(results: dict[str, Any], out: Path) -> dict[str, Any]:
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(results['started']))}; "
           f"commit {_commit()}; {_machine()}; {results['wall_s'] / 60:.1f} min in all.", "",
           f"Load average (1, 5, 15 min) before: {lb[0]:.2f} {lb[1]:.2f} {lb[2]:.2f}, after: "
-          f"{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} (the CPU is shared: an OpenFOAM baseline at nice "
-          "19 and other work; on 2 cores a load above 2 means the timings include waiting).", "",
+          f"{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} (with {os.cpu_count()} cores, a load above "
+          f"{os.cpu_count()} means the timings include waiting for the CPU).", "",
           "Each measurement ran in its own process; numba kernels came from a warm cache (a "
           "warm-up process first, then untimed steps in each process). Costs count every "
           "particle of a step (fluid + ghost) and, apart, the fluid alone.", ""]

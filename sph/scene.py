@@ -49,8 +49,8 @@ def viscous_scheme_for(numerics: Numerics, rheology: Rheology, density: float) -
     dt_c = cfl h / c (the acoustic step only shrinks as the flow speeds up, so it stays the
     binding limit of the implicit run), and to explicit otherwise: the flume's mu_max =
     1000 Pa s gives dt_nu = 1.3e-5 s against dt_c = 9e-5 s at dx = 6 mm; water's dt_nu is
-    hours. The implicit scheme needs the Laplacian viscous operator; the stress form stays
-    explicit.
+    about a second. The implicit scheme needs the Laplacian viscous operator; the stress
+    form stays explicit.
     """
     if numerics.viscous_scheme != "auto":
         return numerics.viscous_scheme

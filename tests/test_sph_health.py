@@ -227,8 +227,8 @@ def test_real_run_blows_up_with_one_line_and_its_files(tmp_path, capsys):
     out = tmp_path / "runs"
     code = main(["run", "--case", "slope20_h5", "--code", "sph", "--dx", "0.02", "--t-end",
                  "0.2", "--set", "sph.cfl=4", "--set", "sph.viscous_scheme=implicit", "--set",
-                 "sph.density_diffusion=0", "--set", "sph.threads=1", "--set", "run.snapshot_interval=0", "--out", str(out),
-                 "--quiet"])
+                 "sph.density_diffusion=0", "--set", "sph.threads=1", "--set",
+                 "run.snapshot_interval=0", "--out", str(out), "--quiet"])
     err = capsys.readouterr().err
     assert code == 3
     lines = err.strip().splitlines()

@@ -26,7 +26,8 @@ def test_front_after_one_offset(errors):
 
 
 def test_column_height(errors):
-    # 2.9 % RMS at dx = a/25 with the split ghost velocity (sph.ghost_velocity, the default);
-    # the paper's no-slip image everywhere gave 7.1 %: the column drained too slowly.
+    # 2.3 % RMS at dx = a/25 with the split ghost velocity and delta-SPH (the defaults; 2.9 %
+    # without delta-SPH); the paper's no-slip image everywhere gave 7.1 %: the column drained
+    # too slowly.
     assert errors["height_points"] >= 8
     assert errors["height_rms"] < 0.03
