@@ -295,6 +295,14 @@ def _number(name: str, value: Any) -> float:
     return v
 
 
+# the [sph] keys that name a method: their allowed values
+SPH_CHOICES: dict[str, tuple[str, ...]] = {
+    "viscous_scheme": ("auto", "explicit", "implicit"),
+    "ghost_velocity": ("split", "no_slip"),
+    "viscous_operator": ("stress", "laplacian"),
+}
+
+
 def _validate(d: dict[str, dict[str, Any]]) -> None:
     fl, res, ob, se, fu, run, sph, foam = (d[s] for s in (
         "flume", "reservoir", "obstacle", "sensors", "fluid", "run", "sph", "foam"))
@@ -361,17 +369,12 @@ def _validate(d: dict[str, dict[str, Any]]) -> None:
     n_est = (res["length"] / sph["dx"]) * (res["depth"] / sph["dx"])
     if n_est > 5e6:
         raise CaseError(f"sph.dx = {sph['dx']} m would need {n_est:.3g} particles (limit 5e6)")
-    if sph["viscous_scheme"] not in ("auto", "explicit", "implicit"):
-        raise CaseError(f"sph.viscous_scheme must be auto, explicit or implicit, "
-                        f"got {sph['viscous_scheme']!r}")
+    for key, allowed in SPH_CHOICES.items():
+        if sph[key] not in allowed:
+            names = ", ".join(allowed[:-1]) + " or " + allowed[-1]
+            raise CaseError(f"sph.{key} must be {names}, got {sph[key]!r}")
     if sph["viscous_scheme"] == "implicit" and sph["viscous_operator"] != "laplacian":
         raise CaseError("sph.viscous_scheme = implicit needs sph.viscous_operator = laplacian")
-    if sph["ghost_velocity"] not in ("split", "no_slip"):
-        raise CaseError(f"sph.ghost_velocity must be split or no_slip, "
-                        f"got {sph['ghost_velocity']!r}")
-    if sph["viscous_operator"] not in ("stress", "laplacian"):
-        raise CaseError(f"sph.viscous_operator must be stress or laplacian, "
-                        f"got {sph['viscous_operator']!r}")
     if foam["ranks"] < 1:
         raise CaseError(f"foam.ranks must be at least 1, got {foam['ranks']}")
     if fl["periodic"] and fl["outflow"]:

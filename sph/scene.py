@@ -55,7 +55,7 @@ def viscous_scheme_for(numerics: Numerics, rheology: Rheology, density: float) -
     if numerics.viscous_scheme != "auto":
         return numerics.viscous_scheme
     mu = rheology.mu_bound
-    if rheology.is_inviscid or numerics.viscous_operator != "laplacian" or not mu > 0.0:
+    if numerics.viscous_operator != "laplacian" or not mu > 0.0:  # mu = 0: inviscid
         return "explicit"
     h = numerics.h
     dt_nu = numerics.viscous_factor * density * h * h / mu

@@ -331,7 +331,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             work, scheme)
         n_all = X.shape[0]
         ng_last = n_all - nf
-        if scheme & WINDOW:
+        if scheme & WINDOW:  # the literal test keeps the probe out of the other variants
             if sample:
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], grid, start, order, win, wbuf)
         momentum(nf, U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA],

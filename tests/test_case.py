@@ -119,6 +119,19 @@ def test_unknown_rheology(name):
         override(fluid__rheology=name)
 
 
+@pytest.mark.parametrize("key, value, line", [
+    ("viscous_scheme", "semi",
+     "sph.viscous_scheme must be auto, explicit or implicit, got 'semi'"),
+    ("ghost_velocity", "slip", "sph.ghost_velocity must be split or no_slip, got 'slip'"),
+    ("viscous_operator", "morris",
+     "sph.viscous_operator must be stress or laplacian, got 'morris'"),
+])
+def test_unknown_sph_method(key, value, line):
+    data = flume_dict()
+    data["sph"][key] = value
+    assert refused(data) == line
+
+
 def test_dx_larger_than_the_obstacle():
     with pytest.raises(CaseError, match="larger than the obstacle height"):
         cases.get("slope20_h1", {"sph.dx": 0.012})
