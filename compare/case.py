@@ -90,6 +90,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "viscous_scheme": (str, "auto", "auto (implicit where the explicit viscous dt limit would bind) | explicit (the paper) | implicit (backward Euler)"),
         "viscous_operator": (str, "laplacian", "laplacian (Morris 1997, default) | stress (the paper's sigma form)"),
         "density_diffusion": (float, 0.1, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
+        "neighbour_skin": (float, 0.3, "Verlet-list skin in units of h (0 = pairs from the cells every step, at most 1)"),
         "ghost_velocity": (str, "split", "split (free-slip image in continuity; Adami 2012) | no_slip (paper)"),
         "threads": (int, 0, "numba threads; 0 = all cores"),
     },
@@ -328,6 +329,9 @@ def _validate(d: dict[str, dict[str, Any]]) -> None:
                      ("sph", "smoothing_interval"), ("sph", "threads")]:
         if d[sec][key] < 0:
             raise CaseError(f"{sec}.{key} must not be negative, got {d[sec][key]}")
+    if not 0 <= d["sph"]["neighbour_skin"] <= 1:
+        raise CaseError(f"sph.neighbour_skin must be in [0, 1] (units of h), got "
+                        f"{d['sph']['neighbour_skin']}")
     if fl["slope_percent"] < 0 or fl["slope_percent"] > 100:
         raise CaseError(f"flume.slope_percent must be in [0, 100], got {fl['slope_percent']}")
     if fl["body_force"] and len(fl["body_force"]) != 2:

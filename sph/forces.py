@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .kernel import grad_factor, sigma2d
@@ -98,21 +99,56 @@ def blocked(a, b, near, anchor, rects):
     return False
 
 
+@njit(cache=True)
+def near_flags(anchor, rects, reach):
+    """1 where an anchor lies within ``reach`` of an obstacle rectangle."""
+    out = np.zeros(anchor.shape[0], dtype=np.int8)
+    for i in range(anchor.shape[0]):
+        for k in range(rects.shape[0]):
+            if (rects[k, 0] - reach < anchor[i, 0] < rects[k, 2] + reach
+                    and anchor[i, 1] < rects[k, 3] + reach):
+                out[i] = 1
+    return out
+
+
+@njit(cache=True)
+def obstacle_anchors(x, y, ghosts, rects, reach, scheme):
+    """Anchors of the pair test ``blocked`` (fluid: the particle; ghost: its wall point) and
+    the flags of those within ``reach`` of an obstacle; empty without obstacles."""
+    if not (scheme & OBSTACLES):
+        return np.zeros((0, 2)), np.zeros(0, dtype=np.int8)
+    nf = x.shape[0]
+    anchor = np.empty((nf + ghosts.shape[0], 2))
+    for i in range(nf):
+        anchor[i, 0], anchor[i, 1] = x[i], y[i]
+    for k in range(ghosts.shape[0]):
+        anchor[nf + k, 0], anchor[nf + k, 1] = ghosts[k, 7], ghosts[k, 8]
+    return anchor, near_flags(anchor, rects, reach)
+
+
 MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % compression
 
 
 @njit(cache=True, inline="always")
-def _scan(a, xa, ya, lo, hi, xs, ys, order, period, support2, near, anchor, rects, nbr, pdx,
-          pdy, pf, k, inv_h, kfac, scheme):
+def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor, rects, nbr, pdx,
+          pdy, pf, k, inv_h, kfac, index_only, scheme):
     """Append the neighbours of a among sorted slots lo..hi-1; returns the new count."""
     kmax = nbr.shape[1]
     for kk in range(lo, hi):
         dx = min_image(xa - xs[kk], period)
         dy = ya - ys[kk]
         r2 = dx * dx + dy * dy
-        if r2 >= support2 or r2 == 0.0:
+        if r2 >= reach2:
             continue
         b = order[kk]
+        if index_only:  # a candidate may sit on a right now (a particle on its own image)
+            if b != a:
+                if k < kmax:
+                    nbr[a, k] = b
+                k += 1
+            continue
+        if r2 == 0.0:
+            continue
         if scheme & OBSTACLES:
             if blocked(a, b, near, anchor, rects):
                 continue
@@ -127,9 +163,12 @@ def _scan(a, xa, ya, lo, hi, xs, ys, order, period, support2, near, anchor, rect
 
 @njit(cache=True, parallel=True, inline="always")
 def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr, pdx, pdy, pf,
-              count, scheme):
+              count, scheme, reach=0.0):
     """Neighbours of each fluid particle a within the support 2h that it sees (not through an
     obstacle): ``nbr[a, :count[a]]``, with x_a - x_b (minimum image) and (dW/dr) / r.
+
+    With ``reach`` > 0, the candidates of a Verlet list instead (``sph.verlet``): only the
+    indices of every particle within ``reach``, the obstacle test left to each step.
 
     ``xs, ys`` are the coordinates in cell order (``xs[k] = x[order[k]]``): the three cells of
     a row of the 3 x 3 block are consecutive in that order, so each row is one contiguous scan
@@ -137,7 +176,8 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
     count (more than ``nbr.shape[1]`` means overflow: pairs past the end were dropped and the
     caller must stop).
     """
-    support2 = 4.0 * h * h
+    index_only = reach > 0.0
+    reach2 = reach * reach if index_only else 4.0 * h * h
     x0, y0, sx, sy = grid[0], grid[1], grid[2], grid[3]
     ncx, ncy, period = int(grid[4]), int(grid[5]), grid[6]
     inv_h, kfac = 1.0 / h, sigma2d(h) / h
@@ -155,8 +195,8 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
                     lo, hi = start[c], start[c + 1]
                 else:
                     lo, hi = start[row + max(ix - 1, 0)], start[row + min(ix + 1, ncx - 1) + 1]
-                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, support2, near, anchor,
-                          rects, nbr, pdx, pdy, pf, k, inv_h, kfac, scheme)
+                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor,
+                          rects, nbr, pdx, pdy, pf, k, inv_h, kfac, index_only, scheme)
         count[a] = k
     most = 0
     for a in range(nf):

@@ -37,70 +37,121 @@ import numpy as np
 from numba import njit
 
 
+GHOST_COLS = 11  # x, y, parent, R00, R01, R11, sign, anchor_x, anchor_y, kind, element
+SEGMENT, CONCAVE, CONVEX = 0, 1, 2  # kinds of wall element (column 9; column 10 its row)
+
+
+@njit(cache=True, inline="always")
+def image(xa, ya, a, kind, j, segments, concave, convex, support, margin, out, k, fill):
+    """Whether particle a at (xa, ya) has an image across wall element j of ``kind``, and its
+    row k of ``out`` if ``fill`` (see ``count_and_fill_ghosts``).
+
+    ``margin`` > 0 widens every bound by that much: the pool of ``ghost_pool`` then holds
+    each image that can appear while its parent moves less than ``margin``.
+    """
+    if kind == SEGMENT:
+        p0x, p0y, tx, ty, ln, nx, ny = segments[j, 0], segments[j, 1], segments[j, 2], \
+            segments[j, 3], segments[j, 4], segments[j, 5], segments[j, 6]
+        rx, ry = xa - p0x, ya - p0y
+        d = rx * nx + ry * ny
+        if d <= -margin or d >= support + margin:
+            return False
+        t = rx * tx + ry * ty
+        if t < -margin or t > ln + margin:
+            return False
+        if fill:
+            out[k, 0] = xa - 2.0 * d * nx
+            out[k, 1] = ya - 2.0 * d * ny
+            out[k, 3] = 1.0 - 2.0 * nx * nx
+            out[k, 4] = -2.0 * nx * ny
+            out[k, 5] = 1.0 - 2.0 * ny * ny
+            out[k, 6] = -1.0
+            out[k, 7] = xa - d * nx
+            out[k, 8] = ya - d * ny
+    else:
+        table = concave if kind == CONCAVE else convex
+        cx, cy = table[j, 0], table[j, 1]
+        rx, ry = xa - cx, ya - cy
+        d1 = rx * table[j, 2] + ry * table[j, 3]
+        d2 = rx * table[j, 4] + ry * table[j, 5]
+        if (d1 <= -margin or d2 <= -margin or d1 >= support + margin
+                or d2 >= support + margin):
+            return False
+        reach = support + margin
+        if kind == CONVEX and rx * rx + ry * ry >= reach * reach:
+            return False
+        if fill:
+            out[k, 0] = 2.0 * cx - xa
+            out[k, 1] = 2.0 * cy - ya
+            out[k, 3] = -1.0
+            out[k, 4] = 0.0
+            out[k, 5] = -1.0
+            out[k, 6] = 1.0 if kind == CONCAVE else -1.0
+            out[k, 7] = cx
+            out[k, 8] = cy
+    if fill:
+        out[k, 2] = a
+        out[k, 9] = kind
+        out[k, 10] = j
+    return True
+
+
 @njit(cache=True)
-def count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, out, fill):
+def count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, out, fill,
+                          margin=0.0):
     """Count the ghosts of the first ``nf`` particles, and write them into ``out`` if ``fill``.
 
-    ``out`` columns: x, y, parent, R00, R01, R11, sign, anchor_x, anchor_y (R symmetric).
-    Returns the count.
+    ``out`` columns: x, y, parent, R00, R01, R11, sign, anchor_x, anchor_y (R symmetric),
+    kind and row of the wall element. Rows come by parent, then segments, concave corners,
+    convex corners. Returns the count.
     """
     k = 0
+    sizes = (segments.shape[0], concave.shape[0], convex.shape[0])
     for a in range(nf):
         xa, ya = x[a], y[a]
-        for s in range(segments.shape[0]):
-            p0x, p0y, tx, ty, ln, nx, ny = segments[s, 0], segments[s, 1], segments[s, 2], \
-                segments[s, 3], segments[s, 4], segments[s, 5], segments[s, 6]
-            rx, ry = xa - p0x, ya - p0y
-            d = rx * nx + ry * ny
-            if d <= 0.0 or d >= support:
-                continue
-            t = rx * tx + ry * ty
-            if t < 0.0 or t > ln:
-                continue
-            if fill:
-                out[k, 0] = xa - 2.0 * d * nx
-                out[k, 1] = ya - 2.0 * d * ny
-                out[k, 2] = a
-                out[k, 3] = 1.0 - 2.0 * nx * nx
-                out[k, 4] = -2.0 * nx * ny
-                out[k, 5] = 1.0 - 2.0 * ny * ny
-                out[k, 6] = -1.0
-                out[k, 7] = xa - d * nx
-                out[k, 8] = ya - d * ny
-            k += 1
-        for table, sign in ((concave, 1.0), (convex, -1.0)):
-            for c in range(table.shape[0]):
-                cx, cy = table[c, 0], table[c, 1]
-                rx, ry = xa - cx, ya - cy
-                d1 = rx * table[c, 2] + ry * table[c, 3]
-                d2 = rx * table[c, 4] + ry * table[c, 5]
-                if d1 <= 0.0 or d2 <= 0.0 or d1 >= support or d2 >= support:
-                    continue
-                if sign < 0.0 and rx * rx + ry * ry >= support * support:
-                    continue
-                if fill:
-                    out[k, 0] = 2.0 * cx - xa
-                    out[k, 1] = 2.0 * cy - ya
-                    out[k, 2] = a
-                    out[k, 3] = -1.0
-                    out[k, 4] = 0.0
-                    out[k, 5] = -1.0
-                    out[k, 6] = sign
-                    out[k, 7] = cx
-                    out[k, 8] = cy
-                k += 1
+        for kind in range(3):
+            for j in range(sizes[kind]):
+                if image(xa, ya, a, kind, j, segments, concave, convex, support, margin, out,
+                         k, fill):
+                    k += 1
     return k
+
+
+@njit(cache=True)
+def ghost_pool(x, y, nf, segments, concave, convex, support, margin):
+    """Every image that can exist while no particle moves more than ``margin`` from (x, y)."""
+    ng = count_and_fill_ghosts(x, y, nf, segments, concave, convex, support,
+                               np.empty((0, GHOST_COLS)), False, margin)
+    pool = np.empty((ng, GHOST_COLS))
+    count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, pool, True, margin)
+    return pool
+
+
+@njit(cache=True)
+def refresh_ghosts(pool, x, y, segments, concave, convex, support, slot):
+    """The ghost table of the current positions, taken from ``pool``: the same rows, in the
+    same order, as ``count_and_fill_ghosts`` would make (each image's test is redone with no
+    margin), provided no parent moved more than the pool's margin. ``slot[k]`` is the row of
+    pool entry k in the table, -1 if it has no image now."""
+    out = np.empty((pool.shape[0], GHOST_COLS))
+    k = 0
+    for q in range(pool.shape[0]):
+        a = int(pool[q, 2])
+        if image(x[a], y[a], a, int(pool[q, 9]), int(pool[q, 10]), segments, concave, convex,
+                 support, 0.0, out, k, True):
+            slot[q] = k
+            k += 1
+        else:
+            slot[q] = -1
+    return out[:k].copy()
 
 
 def make_ghosts(x: np.ndarray, y: np.ndarray, nf: int, walls: dict[str, np.ndarray],
                 support: float) -> np.ndarray:
-    """Ghost table (ng, 9) of the first ``nf`` particles; see ``count_and_fill_ghosts``."""
-    segs, conc, conv = walls["segments"], walls["concave"], walls["convex"]
-    dummy = np.empty((0, 9))
-    n = count_and_fill_ghosts(x, y, nf, segs, conc, conv, support, dummy, False)
-    out = np.empty((n, 9))
-    count_and_fill_ghosts(x, y, nf, segs, conc, conv, support, out, True)
-    return out
+    """Ghost table (ng, GHOST_COLS) of the first ``nf`` particles; see
+    ``count_and_fill_ghosts``."""
+    return ghost_pool(x, y, nf, walls["segments"], walls["concave"], walls["convex"], support,
+                      0.0)
 
 
 @njit(cache=True)
@@ -117,6 +168,20 @@ def ghost_state(ghosts, nf, x, y, u, v, rho, p, m, gx, gy, rho0, p0, c2):
         p[g] = p[a] + rho[a] * (gx * (x[g] - x[a]) + gy * (y[g] - y[a]))
         rho[g] = rho0 + (p[g] - p0) / c2
         m[g] = m[a]
+
+
+@njit(cache=True)
+def with_ghosts(x, y, u, v, rho, m, ghosts, gx, gy, rho0, p0, c2):
+    """Fluid arrays followed by the ghosts' state: X, Y, U, V, rho, P (equation of state
+    P = p0 + c^2 (rho - rho0)), m."""
+    nf, n = x.shape[0], x.shape[0] + ghosts.shape[0]
+    X, Y, U, V = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    R, P, M = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(nf):
+        X[i], Y[i], U[i], V[i], R[i], M[i] = x[i], y[i], u[i], v[i], rho[i], m[i]
+        P[i] = p0 + c2 * (rho[i] - rho0)
+    ghost_state(ghosts, nf, X, Y, U, V, R, P, M, gx, gy, rho0, p0, c2)
+    return X, Y, U, V, R, P, M
 
 
 @njit(cache=True)

@@ -1,6 +1,6 @@
 """Cell-list neighbour search, O(N): particles binned in square cells of side >= 2h.
 
-The grid is an array (x0, y0, sx, sy, ncx, ncy, period) made by ``stepper.make_grid``;
+The grid is an array (x0, y0, sx, sy, ncx, ncy, period) made by ``make_grid``;
 ``build_cells`` sorts particle indices by cell (a counting sort, O(N)); the force loops then
 visit the 3 x 3 block of cells around each particle. In a periodic direction the cells wrap
 around and distances use the minimum image.
@@ -63,3 +63,28 @@ def min_image(dx, period):
     if period > 0.0:
         dx -= period * math.floor(dx / period + 0.5)
     return dx
+
+
+@njit(cache=True)
+def make_grid(X, Y, cell, period):
+    """Cell grid (x0, y0, sx, sy, ncx, ncy, period) covering all particles, cells >= cell."""
+    y0 = Y.min() - 1e-9
+    ncy = max(1, int(math.floor((Y.max() - y0) / cell)) + 1)
+    if period > 0.0:
+        ncx = max(3, int(math.floor(period / cell)))
+        return np.array([0.0, y0, period / ncx, cell, ncx, ncy, period])
+    x0 = X.min() - 1e-9
+    ncx = max(1, int(math.floor((X.max() - x0) / cell)) + 1)
+    return np.array([x0, y0, cell, cell, ncx, ncy, 0.0])
+
+
+@njit(cache=True)
+def sorted_cells(x, y, cell, period):
+    """Grid of cells >= ``cell`` over all particles, its cell lists (``build_cells``) and the
+    coordinates in cell order (``xs[k] = x[order[k]]``)."""
+    grid = make_grid(x, y, cell, period)
+    _, start, order = build_cells(x, y, x.shape[0], grid)
+    xs, ys = np.empty(x.shape[0]), np.empty(x.shape[0])
+    for k in range(x.shape[0]):
+        xs[k], ys[k] = x[order[k]], y[order[k]]
+    return grid, start, order, xs, ys

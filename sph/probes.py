@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from .kernel import w
-from .neighbours import min_image
+from .neighbours import min_image, sorted_cells
 
 Row = tuple[float, str, str, float]
 
@@ -159,10 +159,12 @@ class SectionProbe(Probe):
 
 
 @njit(cache=True)
-def window_sample(t, nf, x, y, p, m, rho, h, grid, start, order, win, out):
+def window_sample(t, nf, x, y, p, m, rho, h, win, out):
     """One window sample into ``out[win[6]]`` (t, pressure max, mean, force, particles inside)
     and the next sample time into ``win[4]``; ``win`` = (x_face, width, height, interval,
     next time, point spacing, samples). Compiled, so the step loop samples without leaving.
+    The face pressure is interpolated from the particles (fluid and ghosts) within 2h of the
+    face only, binned on their own: the step loop need not build the cells of every particle.
     """
     x_face, width, height, dy = win[0], win[1], win[2], win[5]
     pmax, psum, inside = -np.inf, 0.0, 0
@@ -174,8 +176,14 @@ def window_sample(t, nf, x, y, p, m, rho, h, grid, start, order, win, out):
     npt = int(math.ceil(height / dy))
     ys = (np.arange(npt) + 0.5) * dy
     ys = ys[ys < height]
-    sums = interpolate(np.full(ys.shape[0], x_face), ys, x, y, m, rho, p.reshape((1, -1)), h,
-                       grid, start, order)
+    reach = 2.0 * h
+    near = np.nonzero((np.abs(x - x_face) < reach) & (y < height + reach))[0]
+    xn, yn = x[near], y[near]
+    sums = np.zeros((ys.shape[0], 2))
+    if near.shape[0] > 0:
+        grid, start, order, _, _ = sorted_cells(xn, yn, reach, 0.0)
+        sums = interpolate(np.full(ys.shape[0], x_face), ys, xn, yn, m[near], rho[near],
+                           p[near].reshape((1, -1)), h, grid, start, order)
     row = int(win[6])
     out[row, 0] = t
     out[row, 1] = pmax if inside else 0.0
@@ -206,7 +214,7 @@ class WindowProbe(Probe):
     def sample(self, s: State) -> list[Row]:
         win = self.spec(s.dx)
         out = np.zeros((1, 5))
-        window_sample(s.t, s.nf, s.x, s.y, s.p, s.m, s.rho, s.h, s.grid, s.start, s.order,
+        window_sample(s.t, s.nf, s.x, s.y, s.p, s.m, s.rho, s.h,
                       win, out)
         return self.ingest(out)
 

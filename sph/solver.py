@@ -71,7 +71,8 @@ class Solver:
                              num.alpha, (num.eta_factor * num.h) ** 2, scene.body_force[0],
                              scene.body_force[1], num.cfl, num.force_factor, num.viscous_factor,
                              d.length, d.height, d.length if d.periodic else 0.0,
-                             float(num.smoothing_interval), num.density_diffusion])
+                             float(num.smoothing_interval), num.density_diffusion,
+                             num.neighbour_skin])
         self.flg = np.array([d.upstream_wall, d.downstream_wall, d.top_wall, d.outflow],
                             dtype=np.int64)
         # the obstacle-window probe is sampled inside the step loop (it is due every few steps)
@@ -83,7 +84,7 @@ class Solver:
             implicit=scene.viscous_scheme == "implicit",
             variable_mu=not scene.rheology.is_newtonian, obstacles=len(d.obstacles) > 0,
             diffusion=num.density_diffusion > 0.0, window=self.window is not None,
-            split=num.ghost_velocity == "split")
+            split=num.ghost_velocity == "split", verlet=num.neighbour_skin > 0.0)
         if general:
             self.scheme |= sw.GENERAL
         if threads:
@@ -92,7 +93,7 @@ class Solver:
         self.u, self.v = scene.u.astype(float).copy(), scene.v.astype(float).copy()
         self.rho, self.m = scene.rho.astype(float).copy(), scene.mass.astype(float).copy()
         self.rho_acc = np.zeros_like(self.rho)
-        self.work = st.work_arrays(len(self.x))
+        self.work = st.work_arrays(len(self.x), bool(self.scheme & sw.VERLET))
         self.rows: list[Row] = []
         self.cnt = np.zeros(st.N_COUNTERS, dtype=np.int64)
         self.acc = np.array([0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0])
@@ -110,7 +111,7 @@ class Solver:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self.work = st.work_arrays(len(self.x))
+        self.work = st.work_arrays(len(self.x), bool(self.scheme & sw.VERLET))
 
     @property
     def t(self) -> float:

@@ -26,7 +26,8 @@ step. With the WINDOW switch, the obstacle-window probe is sampled inside the lo
 interval (it is due every two or three steps) into a buffer that the caller drains.
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
-viscous_factor, length, height, period, smoothing_interval, density diffusion delta.
+viscous_factor, length, height, period, smoothing_interval, density diffusion delta,
+Verlet skin (in units of h; used with the VERLET switch).
 Flags (``flg``): upstream wall, downstream wall, top wall, outflow (runtime: cheap tests in
 the guard).
 """
@@ -37,21 +38,23 @@ import math
 import numpy as np
 from numba import literally, njit
 
-from .forces import MAX_PAIRS, continuity_and_gradient, momentum, pair_list
-from .ghosts import count_and_fill_ghosts, ghost_state, ghost_stress, slip_velocity
+from .forces import MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anchors, pair_list
+from .ghosts import (GHOST_COLS, count_and_fill_ghosts, ghost_state, ghost_stress,
+                     slip_velocity, with_ghosts)
 from .implicit import solve, viscous_system
-from .neighbours import build_cells
+from .neighbours import sorted_cells
 from .probes import window_sample
-from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
+from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VERLET, VISCOUS, WINDOW
+from .verlet import MAX_CANDIDATES, build, moved_beyond, neighbourhood_from_list
 
-H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA = \
-    range(16)
+H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA, SKIN = \
+    range(17)
 UPSTREAM, DOWNSTREAM, TOP, OUTFLOW = range(4)
 # counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound,
 # implicit-solve iterations (sum), solves that hit the iteration cap, clamps of particles
 # found deeper than CONTACT h inside a wall (crossings, not contact)
-STEPS, SINCE, CLAMPS, LIM0, ITERS, CAPPED, DEEP = 0, 1, 2, 3, 6, 7, 8
-N_COUNTERS = 9
+STEPS, SINCE, CLAMPS, LIM0, ITERS, CAPPED, DEEP, REBUILDS = 0, 1, 2, 3, 6, 7, 8, 9
+N_COUNTERS = 10
 CONTACT = 0.1
 SOLVE_TOL, SOLVE_MAX = 1e-6, 500  # residual / diagonal, relative to the largest speed
 # float accumulators (``acc``): t, dt_last (0 once applied to the density), particle-steps,
@@ -65,40 +68,18 @@ WINDOW_ROWS = 512
 LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in ``cnt`` order
 
 
-@njit(cache=True)
-def make_grid(X, Y, cell, period):
-    """Cell grid (x0, y0, sx, sy, ncx, ncy, period) covering all particles, cells >= cell."""
-    y0 = Y.min() - 1e-9
-    ncy = max(1, int(math.floor((Y.max() - y0) / cell)) + 1)
-    if period > 0.0:
-        ncx = max(3, int(math.floor(period / cell)))
-        return np.array([0.0, y0, period / ncx, cell, ncx, ncy, period])
-    x0 = X.min() - 1e-9
-    ncx = max(1, int(math.floor((X.max() - x0) / cell)) + 1)
-    return np.array([x0, y0, cell, cell, ncx, ncy, 0.0])
-
-
-@njit(cache=True)
-def near_flags(anchor, rects, reach):
-    """1 where an anchor lies within ``reach`` of an obstacle rectangle."""
-    out = np.zeros(anchor.shape[0], dtype=np.int8)
-    for i in range(anchor.shape[0]):
-        for k in range(rects.shape[0]):
-            if (rects[k, 0] - reach < anchor[i, 0] < rects[k, 2] + reach
-                    and anchor[i, 1] < rects[k, 3] + reach):
-                out[i] = 1
-    return out
-
-
-def work_arrays(nf: int) -> tuple:
+def work_arrays(nf: int, verlet: bool = False) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
     pair list (count, nbr, x_ab, y_ab, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
-    accelerations, and the implicit system (columns, weights, diagonal)."""
+    accelerations, the implicit system (columns, weights, diagonal) and, with ``verlet``, the
+    Verlet candidates (``verlet.build``; empty otherwise)."""
     shape = (nf, MAX_PAIRS)
+    nc = nf if verlet else 0
     return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32), np.zeros(shape),
             np.zeros(shape), np.zeros(shape), np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)),
             np.zeros(nf), np.zeros(nf), np.zeros(shape, dtype=np.int32), np.zeros(shape),
-            np.zeros(nf))
+            np.zeros(nf), np.zeros((nc, MAX_CANDIDATES), dtype=np.int32),
+            np.zeros(nc, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -108,32 +89,13 @@ def neighbourhood(x, y, u, v, rho, m, prm, segments, concave, convex, rects, sch
     nf = x.shape[0]
     support = 2.0 * prm[H]
     ng = count_and_fill_ghosts(x, y, nf, segments, concave, convex, support,
-                               np.empty((0, 9)), False)
-    gh = np.empty((ng, 9))
+                               np.empty((0, GHOST_COLS)), False)
+    gh = np.empty((ng, GHOST_COLS))
     count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, gh, True)
-    n = nf + ng
-    X, Y, U, V = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    R, P, M = np.empty(n), np.empty(n), np.empty(n)
-    c2 = prm[C] * prm[C]
-    for i in range(nf):
-        X[i], Y[i], U[i], V[i], R[i], M[i] = x[i], y[i], u[i], v[i], rho[i], m[i]
-        P[i] = prm[P0] + c2 * (rho[i] - prm[RHO0])
-    ghost_state(gh, nf, X, Y, U, V, R, P, M, prm[GX], prm[GY], prm[RHO0], prm[P0], c2)
-    grid = make_grid(X, Y, support, prm[PERIOD])
-    cell_of, start, order = build_cells(X, Y, n, grid)
-    xs, ys = np.empty(n), np.empty(n)
-    for k in range(n):
-        xs[k], ys[k] = X[order[k]], Y[order[k]]
-    if scheme & OBSTACLES:
-        anchor = np.zeros((n, 2))
-        for i in range(nf):
-            anchor[i, 0], anchor[i, 1] = x[i], y[i]
-        for k in range(ng):
-            anchor[nf + k, 0], anchor[nf + k, 1] = gh[k, 7], gh[k, 8]
-        near = near_flags(anchor, rects, support)
-    else:
-        anchor = np.zeros((0, 2))
-        near = np.zeros(0, dtype=np.int8)
+    X, Y, U, V, R, P, M = with_ghosts(x, y, u, v, rho, m, gh, prm[GX], prm[GY], prm[RHO0],
+                                      prm[P0], prm[C] * prm[C])
+    grid, start, order, xs, ys = sorted_cells(X, Y, support, prm[PERIOD])
+    anchor, near = obstacle_anchors(x, y, gh, rects, support, scheme)
     return gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near
 
 
@@ -159,18 +121,25 @@ def update_density(rho, rho_acc, drho, prm, cnt, acc):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def rates(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt, acc,
-          work, scheme):
-    """Steps 1-2: neighbourhood, pass 1, density update; fresh pressures of all particles."""
+def fresh_pairs(x, y, u, v, rho, m, prm, segments, concave, convex, rects, work, scheme):
+    """Step 1 from scratch: ghosts, cells, combined arrays and the pair list."""
     gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near = neighbourhood(
         x, y, u, v, rho, m, prm, segments, concave, convex, rects, scheme)
-    count, nbr, pdx, pdy, pf, drho, mu, grad = work[:8]
-    nf, n = x.shape[0], X.shape[0]
-    most = pair_list(nf, X, Y, prm[H], grid, start, order, xs, ys, near, anchor, rects, nbr,
-                     pdx, pdy, pf, count, scheme)
+    count, nbr, pdx, pdy, pf = work[:5]
+    most = pair_list(x.shape[0], X, Y, prm[H], grid, start, order, xs, ys, near, anchor, rects,
+                     nbr, pdx, pdy, pf, count, scheme)
+    return gh, X, Y, U, V, R, P, M, grid, start, order, most
+
+
+@njit(cache=True, parallel=True, inline="always")
+def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, work, scheme):
+    """Step 2 on the step's pair list: pass 1, density update; fresh pressures of all
+    particles, the viscosity of all (ghosts: their parent's) and the stresses."""
     if most > MAX_PAIRS:
         raise RuntimeError("a particle has more neighbours than the pair list holds "
                            "(compressed far beyond the weakly compressible range)")
+    count, nbr, pdx, pdy, pf, drho, mu, grad = work[:8]
+    nf, n = x.shape[0], X.shape[0]
     if scheme & SPLIT:  # ghosts' free-slip image for continuity and artificial viscosity
         US, VS = U.copy(), V.copy()
         slip_velocity(gh, nf, U, V, US, VS)
@@ -197,17 +166,20 @@ def rates(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rec
             mu_all[nf + k] = mu[int(gh[k, 2])]
     if scheme & STRESS:
         ghost_stress(gh, nf, grad, mu, txx, txy, tyy)
-    return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS
+    return mu_all, txx, txy, tyy, mu_big, US, VS
 
 
 @njit(cache=True, parallel=True)
 def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt,
               acc, work, scheme):
-    """``rates`` on its own, for probes between calls of ``run_steps`` (the pending density
+    """Steps 1-2 on their own, for probes between calls of ``run_steps`` (the pending density
     update is applied, and the next step then skips it). Not specialised (one compile for
     every scene: it runs once per probe interval, not per step)."""
-    return rates(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt,
-                 acc, work, scheme)
+    gh, X, Y, U, V, R, P, M, grid, start, order, most = fresh_pairs(
+        x, y, u, v, rho, m, prm, segments, concave, convex, rects, work, scheme)
+    mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
+                                                  rho_acc, prm, rheo, cnt, acc, work, scheme)
+    return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS
 
 
 @njit(cache=True, inline="always")
@@ -321,19 +293,42 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     implicit = (scheme & IMPLICIT) != 0
     count, nbr, pdx, pdy, pf = work[:5]
     dudt, dvdt = work[8], work[9]
+    cand, ncand = work[13], work[14]
+    skin = prm[SKIN] * prm[H]
+    # the Verlet list lives for one call (built at its first step): the caller may remove
+    # particles between calls
+    pool = np.empty((0, GHOST_COLS))
+    slot = np.empty(0, dtype=np.int64)
+    x_ref, y_ref = np.empty(0), np.empty(0)
     for _step in range(max_steps):
         # a full window buffer is drained by the caller before the neighbourhood is built
         sample = (scheme & WINDOW) != 0 and acc[T] >= win[W_NEXT] - 1e-9
         if sample and win[W_COUNT] >= wbuf.shape[0]:
             return WINDOW_FULL, ng_last
-        X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS = rates(
-            x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt, acc,
-            work, scheme)
+        if scheme & VERLET:
+            if _step == 0 or moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
+                pool, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments, concave,
+                                     convex, cand, ncand)
+                if most_c > cand.shape[1]:
+                    raise RuntimeError("a particle has more Verlet candidates than the list "
+                                       "holds (compressed, or sph.neighbour_skin too large)")
+                slot = np.empty(pool.shape[0], dtype=np.int64)
+                x_ref, y_ref = x.copy(), y.copy()
+                cnt[REBUILDS] += 1
+            gh, X, Y, U, V, R, P, M, most = neighbourhood_from_list(
+                pool, cand, ncand, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
+                prm[GY], prm[RHO0], prm[P0], prm[C] * prm[C], segments, concave, convex, rects,
+                nbr, pdx, pdy, pf, count, scheme)
+        else:
+            gh, X, Y, U, V, R, P, M, _grid, _start, _order, most = fresh_pairs(
+                x, y, u, v, rho, m, prm, segments, concave, convex, rects, work, scheme)
+        mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
+                                                      rho_acc, prm, rheo, cnt, acc, work, scheme)
         n_all = X.shape[0]
         ng_last = n_all - nf
         if scheme & WINDOW:  # the literal test keeps the probe out of the other variants
             if sample:
-                window_sample(acc[T], nf, X, Y, P, M, R, prm[H], grid, start, order, win, wbuf)
+                window_sample(acc[T], nf, X, Y, P, M, R, prm[H], win, wbuf)
         momentum(nf, U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA],
                  prm[ETA2], prm[GX], prm[GY], count, nbr, pdx, pdy, pf, mu_all, dudt, dvdt,
                  scheme)

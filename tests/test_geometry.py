@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from sph.geometry import FAR, Domain, Rect
-from sph.ghosts import make_ghosts
+from sph.ghosts import GHOST_COLS, SEGMENT, make_ghosts
 
 X0, THICK, HOB = 1.0, 0.01, 0.05  # obstacle: upstream face, thickness, height
 X1 = X0 + THICK
@@ -116,8 +116,9 @@ def test_domain_refuses_impossible_walls(kwargs):
 def test_bed_mirror(walls):
     d = 0.004
     g = ghosts_of(walls, (0.5, d))
-    assert g.shape == (1, 9)
-    xg, yg, parent, r00, r01, r11, sign, ax, ay = g[0]
+    assert g.shape == (1, GHOST_COLS)
+    xg, yg, parent, r00, r01, r11, sign, ax, ay, kind, _ = g[0]
+    assert kind == SEGMENT
     assert (xg, yg) == pytest.approx((0.5, -d))
     assert parent == 0 and sign == -1.0
     assert (r00, r01, r11) == (1.0, 0.0, -1.0)  # reflection across y = 0
@@ -149,7 +150,7 @@ def test_obstacle_top_corner_diagonal_quadrant(walls):
     px, py = X0 - 0.005, HOB + 0.004  # upstream of the face, above the top: r = 6.4 mm
     g = ghosts_of(walls, (px, py))
     assert g.shape[0] == 1
-    xg, yg, parent, r00, r01, r11, sign, ax, ay = g[0]
+    xg, yg, parent, r00, r01, r11, sign, ax, ay = g[0, :9]
     assert (xg, yg) == pytest.approx((2 * X0 - px, 2 * HOB - py))
     assert sign == -1.0  # no-slip: velocity reversed
     assert (ax, ay) == (X0, HOB)

@@ -1,0 +1,118 @@
+"""Verlet neighbour lists with a skin (Verlet 1967; Allen & Tildesley 2017, sec. 5.3).
+
+Building the pair list from the cell grid at every step (``forces.pair_list``) scans the
+3 x 3 block of 2h cells, about 46 candidates for 16 neighbours: it was 35-40 % of a flume step
+(measured on slope20_h5, dx = 6 mm). A Verlet list keeps, for each fluid particle, the
+candidates within 2h + s, found once in cells of side 2h + s (``build``), and each step only
+filters them down to the pairs within 2h (``pair_filter``). The list stays complete while no
+particle has moved more than s/2 since it was built: two particles now closer than 2h were
+then closer than 2h + s (``moved_beyond`` tells when to build again).
+
+Ghosts are images, not fixed particles: the list holds a pool of every image that can appear
+while particles move less than s/2 (``ghosts.ghost_pool``, each bound of the image test
+widened by s/2), and each step takes its ghost table from the pool, redoing each image's test
+at the current positions (``ghosts.refresh_ghosts``). A step therefore sees the same ghosts,
+in the same order, and the same pairs as a fresh build; only the order of the pairs within a
+particle's list, and so the rounding of its sums, differs.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .forces import blocked, obstacle_anchors, pair_list
+from .ghosts import ghost_pool, refresh_ghosts, with_ghosts
+from .kernel import grad_factor, sigma2d
+from .neighbours import min_image, sorted_cells
+from .scheme import OBSTACLES
+
+MAX_CANDIDATES = 96  # within 2.6 h: 31 on the initial lattice at h = 1.2 dx, ~45 compressed
+
+
+@njit(cache=True, parallel=True)
+def build(x, y, h, skin, period, segments, concave, convex, cand, ncand):
+    """Candidates of each fluid particle within 2h + ``skin`` into ``cand[a, :ncand[a]]``
+    (fluid indices, then nf + k for pool entry k); returns the ghost pool and the largest
+    candidate count (more than ``cand.shape[1]`` means overflow)."""
+    nf = x.shape[0]
+    support = 2.0 * h
+    pool = ghost_pool(x, y, nf, segments, concave, convex, support, 0.5 * skin)
+    n = nf + pool.shape[0]
+    px, py = np.empty(n), np.empty(n)
+    px[:nf] = x
+    py[:nf] = y
+    px[nf:] = pool[:, 0]
+    py[nf:] = pool[:, 1]
+    grid, start, order, xs, ys = sorted_cells(px, py, support + skin, period)
+    none = np.empty((0, 0))
+    most = pair_list(nf, px, py, h, grid, start, order, xs, ys, np.zeros(0, dtype=np.int8),
+                     np.zeros((0, 2)), np.zeros((0, 4)), cand, none, none, none, ncand, 0,
+                     support + skin)
+    return pool, most
+
+
+@njit(cache=True)
+def moved_beyond(x, y, x_ref, y_ref, limit, period):
+    """Whether a particle lies farther than ``limit`` from where it was at the last build."""
+    lim2 = limit * limit
+    for i in range(x.shape[0]):
+        dx = min_image(x[i] - x_ref[i], period)
+        dy = y[i] - y_ref[i]
+        if dx * dx + dy * dy > lim2:
+            return True
+    return False
+
+
+@njit(cache=True, parallel=True, inline="always")
+def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr, pdx, pdy,
+                pf, count, scheme):
+    """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
+    through an obstacle, pool ghosts mapped to their row of this step's table (``slot``,
+    -1 if the image is gone). Returns the largest neighbour count."""
+    support2 = 4.0 * h * h
+    inv_h, kfac = 1.0 / h, sigma2d(h) / h
+    kmax = nbr.shape[1]
+    for a in prange(nf):
+        xa, ya = x[a], y[a]
+        k = 0
+        for q in range(ncand[a]):
+            b = cand[a, q]
+            if b >= nf:
+                g = slot[b - nf]
+                if g < 0:
+                    continue
+                b = nf + g
+            dx = min_image(xa - x[b], period)
+            dy = ya - y[b]
+            r2 = dx * dx + dy * dy
+            if r2 >= support2 or r2 == 0.0:
+                continue
+            if scheme & OBSTACLES:
+                if blocked(a, b, near, anchor, rects):
+                    continue
+            if k < kmax:
+                nbr[a, k] = b
+                pdx[a, k] = dx
+                pdy[a, k] = dy
+                pf[a, k] = grad_factor(np.sqrt(r2), inv_h, kfac)
+            k += 1
+        count[a] = k
+    most = 0
+    for a in range(nf):
+        most = max(most, count[a])
+    return most
+
+
+@njit(cache=True, parallel=True, inline="always")
+def neighbourhood_from_list(pool, cand, ncand, slot, x, y, u, v, rho, m, h, period, gx, gy,
+                            rho0, p0, c2, segments, concave, convex, rects, nbr, pdx, pdy, pf,
+                            count, scheme):
+    """This step's ghosts, combined arrays (fluid first) and pair list from a Verlet list;
+    returns them with the largest neighbour count."""
+    support = 2.0 * h
+    gh = refresh_ghosts(pool, x, y, segments, concave, convex, support, slot)
+    X, Y, U, V, R, P, M = with_ghosts(x, y, u, v, rho, m, gh, gx, gy, rho0, p0, c2)
+    anchor, near = obstacle_anchors(x, y, gh, rects, support, scheme)
+    most = pair_filter(x.shape[0], X, Y, h, period, cand, ncand, slot, near, anchor, rects,
+                       nbr, pdx, pdy, pf, count, scheme)
+    return gh, X, Y, U, V, R, P, M, most
