@@ -72,14 +72,21 @@ def work_arrays(nf: int, verlet: bool = False) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
     pair list (count, nbr, x_ab, y_ab, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
     accelerations, the implicit system (columns, weights, diagonal) and, with ``verlet``, the
-    Verlet candidates (``verlet.build``; empty otherwise)."""
+    Verlet candidates (``verlet.build``; empty otherwise).
+
+    The pair geometry and the implicit weights are float32: every pass reads them, and in
+    float64 they outgrow the L2 cache at a few thousand particles (measured on slope20_h5,
+    dx = 6 mm, 1 thread: 11-13 % of the step saved); their rounding, 6e-8 relative, is far
+    below the scheme's errors. Sums are accumulated in float64.
+    """
     shape = (nf, MAX_PAIRS)
     nc = nf if verlet else 0
-    return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32), np.zeros(shape),
-            np.zeros(shape), np.zeros(shape), np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)),
-            np.zeros(nf), np.zeros(nf), np.zeros(shape, dtype=np.int32), np.zeros(shape),
-            np.zeros(nf), np.zeros((nc, MAX_CANDIDATES), dtype=np.int32),
-            np.zeros(nc, dtype=np.int64))
+    f32 = np.float32
+    return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32),
+            np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32),
+            np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)), np.zeros(nf), np.zeros(nf),
+            np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=f32), np.zeros(nf),
+            np.zeros((nc, MAX_CANDIDATES), dtype=np.int32), np.zeros(nc, dtype=np.int64))
 
 
 @njit(cache=True)
