@@ -46,7 +46,7 @@ def image(xa, ya, a, kind, j, segments, concave, convex, support, margin, out, k
     """Whether particle a at (xa, ya) has an image across wall element j of ``kind``, and its
     row k of ``out`` if ``fill`` (see ``count_and_fill_ghosts``).
 
-    ``margin`` > 0 widens every bound by that much: the pool of ``ghost_pool`` then holds
+    ``margin`` > 0 widens every bound by that much: the pool of ``ghost_table`` then holds
     each image that can appear while its parent moves less than ``margin``.
     """
     if kind == SEGMENT:
@@ -118,8 +118,10 @@ def count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, out, fil
 
 
 @njit(cache=True)
-def ghost_pool(x, y, nf, segments, concave, convex, support, margin):
-    """Every image that can exist while no particle moves more than ``margin`` from (x, y)."""
+def ghost_table(x, y, nf, segments, concave, convex, support, margin):
+    """The ghost table of the first ``nf`` particles (``count_and_fill_ghosts``); with
+    ``margin`` > 0, the pool of every image that can exist while no particle moves more than
+    ``margin`` from (x, y)."""
     ng = count_and_fill_ghosts(x, y, nf, segments, concave, convex, support,
                                np.empty((0, GHOST_COLS)), False, margin)
     pool = np.empty((ng, GHOST_COLS))
@@ -150,7 +152,7 @@ def make_ghosts(x: np.ndarray, y: np.ndarray, nf: int, walls: dict[str, np.ndarr
                 support: float) -> np.ndarray:
     """Ghost table (ng, GHOST_COLS) of the first ``nf`` particles; see
     ``count_and_fill_ghosts``."""
-    return ghost_pool(x, y, nf, walls["segments"], walls["concave"], walls["convex"], support,
+    return ghost_table(x, y, nf, walls["segments"], walls["concave"], walls["convex"], support,
                       0.0)
 
 

@@ -5,7 +5,9 @@ position, is advanced with the newest velocity (updating rho and u both from old
 forward Euler for the acoustic waves, which grows without bound):
 
 1. ``neighbourhood``: mirror ghosts of the particles near walls, bin all particles in cells,
-   and ``pair_list``: each fluid particle's neighbours, read by every pass below;
+   and ``pair_list``: each fluid particle's neighbours, read by every pass below (with the
+   VERLET switch, ``verlet``: ghosts refreshed from a pool and pairs filtered from a list of
+   candidates, both rebuilt only once a particle has moved half the skin);
 2. ``continuity_and_gradient``: d rho/dt from the current positions and velocities (u^{n+1} of
    the last step), the velocity gradient, apparent viscosity and stress; then
    ``update_density``: rho += dt_last d rho/dt and, every n steps, the reset of each density
@@ -36,11 +38,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import literally, njit
+from numba import literally, njit, prange
 
 from .forces import MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anchors, pair_list
-from .ghosts import (GHOST_COLS, count_and_fill_ghosts, ghost_state, ghost_stress,
-                     slip_velocity, with_ghosts)
+from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
+                     with_ghosts)
 from .implicit import solve, viscous_system
 from .neighbours import sorted_cells
 from .probes import window_sample
@@ -95,10 +97,7 @@ def neighbourhood(x, y, u, v, rho, m, prm, segments, concave, convex, rects, sch
     obstacle pair-test data (only with obstacles)."""
     nf = x.shape[0]
     support = 2.0 * prm[H]
-    ng = count_and_fill_ghosts(x, y, nf, segments, concave, convex, support,
-                               np.empty((0, GHOST_COLS)), False)
-    gh = np.empty((ng, GHOST_COLS))
-    count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, gh, True)
+    gh = ghost_table(x, y, nf, segments, concave, convex, support, 0.0)
     X, Y, U, V, R, P, M = with_ghosts(x, y, u, v, rho, m, gh, prm[GX], prm[GY], prm[RHO0],
                                       prm[P0], prm[C] * prm[C])
     grid, start, order, xs, ys = sorted_cells(X, Y, support, prm[PERIOD])
@@ -342,7 +341,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
-        for i in range(nf):
+        for i in prange(nf):
             speed2 = max(speed2, u[i] * u[i] + v[i] * v[i])
             accel2 = max(accel2, dudt[i] * dudt[i] + dvdt[i] * dvdt[i])
             rho_min = min(rho_min, rho[i])
@@ -353,7 +352,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
             dt = t_cut - acc[T]
             last = True
-        for i in range(nf):
+        for i in prange(nf):
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
@@ -361,7 +360,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1
-        for i in range(nf):
+        for i in prange(nf):
             x[i] += dt * u[i]
             y[i] += dt * v[i]
         acc[T] = t_cut if last else acc[T] + dt

@@ -9,7 +9,7 @@ particle has moved more than s/2 since it was built: two particles now closer th
 then closer than 2h + s (``moved_beyond`` tells when to build again).
 
 Ghosts are images, not fixed particles: the list holds a pool of every image that can appear
-while particles move less than s/2 (``ghosts.ghost_pool``, each bound of the image test
+while particles move less than s/2 (``ghosts.ghost_table``, each bound of the image test
 widened by s/2), and each step takes its ghost table from the pool, redoing each image's test
 at the current positions (``ghosts.refresh_ghosts``). A step therefore sees the same ghosts,
 in the same order, and the same pairs as a fresh build; only the order of the pairs within a
@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit, prange
 
 from .forces import blocked, obstacle_anchors, pair_list
-from .ghosts import ghost_pool, refresh_ghosts, with_ghosts
+from .ghosts import ghost_table, refresh_ghosts, with_ghosts
 from .kernel import grad_factor, sigma2d
 from .neighbours import min_image, sorted_cells
 from .scheme import OBSTACLES
@@ -36,7 +36,7 @@ def build(x, y, h, skin, period, segments, concave, convex, cand, ncand):
     candidate count (more than ``cand.shape[1]`` means overflow)."""
     nf = x.shape[0]
     support = 2.0 * h
-    pool = ghost_pool(x, y, nf, segments, concave, convex, support, 0.5 * skin)
+    pool = ghost_table(x, y, nf, segments, concave, convex, support, 0.5 * skin)
     n = nf + pool.shape[0]
     px, py = np.empty(n), np.empty(n)
     px[:nf] = x

@@ -9,7 +9,7 @@ from compare import cases
 from compare.case import CaseError
 from compare.sph_adapter import probes_of, scene_of
 from sph import stepper as st
-from sph.ghosts import ghost_pool, make_ghosts, refresh_ghosts
+from sph.ghosts import ghost_table, make_ghosts, refresh_ghosts
 from sph.solver import Solver
 
 
@@ -30,7 +30,7 @@ def test_pool_refreshed_after_moves_is_the_fresh_ghost_table():
     y = np.concatenate([s.y, rng.uniform(0.0, 0.08, 400)])
     keep = ~((x > 1.0) & (x < 1.01) & (y < 0.05))  # none inside the obstacle
     x, y = x[keep], y[keep]
-    pool = ghost_pool(x, y, len(x), walls["segments"], walls["concave"], walls["convex"],
+    pool = ghost_table(x, y, len(x), walls["segments"], walls["concave"], walls["convex"],
                       support, margin)
     for trial in range(5):
         ang = rng.uniform(0, 2 * np.pi, len(x))
