@@ -239,7 +239,8 @@ class Solver:
                          {"switches": sw.describe(self.scheme),
                           "clamped_deep": int(self.cnt[st.DEEP]),
                           "viscous_solver_iterations": int(self.cnt[st.ITERS]),
-                          "viscous_solves_capped": int(self.cnt[st.CAPPED])})
+                          "viscous_solves_capped": int(self.cnt[st.CAPPED]),
+                          "neighbour_list_builds": int(self.cnt[st.REBUILDS])})
 
 
 def run(scene: Scene, probes: list[Probe], threads: int = 0, progress: bool = False,
