@@ -32,3 +32,19 @@ def poiseuille_velocity(y: np.ndarray, height: float, g_drive: float, k: float,
 def plug_width(height: float, g_drive: float, tau_c: float) -> float:
     """Width 2 tau_c / G of the unsheared core (capped by the channel)."""
     return min(2.0 * tau_c / g_drive, height)
+
+
+def film_velocity(y: np.ndarray, depth: float, g_drive: float, k: float,
+                  tau_c: float = 0.0) -> np.ndarray:
+    """Steady velocity u(y) of a uniform Bingham film on an inclined no-slip bed (y = 0) with a
+    free surface at y = depth, driven along the bed by G = rho g sin(theta).
+
+    The shear stress is tau(y) = G (depth - y); the fluid is unsheared above
+    y0 = depth - tau_c / G, and below it tau_c + K du/dy = G (depth - y) gives
+    u(y) = G (y0 y - y^2 / 2) / K, so the plug moves at G y0^2 / (2 K). Newtonian: tau_c = 0,
+    K = mu, surface velocity G depth^2 / (2 mu).
+    """
+    y = np.clip(np.asarray(y, float), 0.0, depth)
+    y0 = max(depth - tau_c / g_drive, 0.0)
+    ys = np.minimum(y, y0)
+    return g_drive * (y0 * ys - 0.5 * ys * ys) / k
