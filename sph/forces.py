@@ -149,16 +149,25 @@ def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor, rects,
             continue
         if r2 == 0.0:
             continue
-        if scheme & OBSTACLES:
-            if blocked(a, b, near, anchor, rects):
-                continue
-        if k < kmax:
-            nbr[a, k] = b
-            pdx[a, k] = dx
-            pdy[a, k] = dy
-            pf[a, k] = grad_factor(math.sqrt(r2), inv_h, kfac)
-        k += 1
+        k = keep_pair(a, b, dx, dy, r2, k, near, anchor, rects, nbr, pdx, pdy, pf, inv_h, kfac,
+                      scheme)
     return k
+
+
+@njit(cache=True, inline="always")
+def keep_pair(a, b, dx, dy, r2, k, near, anchor, rects, nbr, pdx, pdy, pf, inv_h, kfac,
+              scheme):
+    """Append b, at x_a - x_b = (dx, dy) within the support, to a's pairs unless it is seen
+    through an obstacle; returns the new count (past ``nbr.shape[1]``: overflow, not written)."""
+    if scheme & OBSTACLES:
+        if blocked(a, b, near, anchor, rects):
+            return k
+    if k < nbr.shape[1]:
+        nbr[a, k] = b
+        pdx[a, k] = dx
+        pdy[a, k] = dy
+        pf[a, k] = grad_factor(math.sqrt(r2), inv_h, kfac)
+    return k + 1
 
 
 @njit(cache=True, parallel=True, inline="always")

@@ -20,11 +20,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import blocked, obstacle_anchors, pair_list
+from .forces import keep_pair, obstacle_anchors, pair_list
 from .ghosts import ghost_table, refresh_ghosts, with_ghosts
-from .kernel import grad_factor, sigma2d
+from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
-from .scheme import OBSTACLES
 
 MAX_CANDIDATES = 96  # within 2.6 h: 31 on the initial lattice at h = 1.2 dx, ~45 compressed
 
@@ -71,7 +70,6 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
     -1 if the image is gone). Returns the largest neighbour count."""
     support2 = 4.0 * h * h
     inv_h, kfac = 1.0 / h, sigma2d(h) / h
-    kmax = nbr.shape[1]
     for a in prange(nf):
         xa, ya = x[a], y[a]
         k = 0
@@ -87,15 +85,8 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
             r2 = dx * dx + dy * dy
             if r2 >= support2 or r2 == 0.0:
                 continue
-            if scheme & OBSTACLES:
-                if blocked(a, b, near, anchor, rects):
-                    continue
-            if k < kmax:
-                nbr[a, k] = b
-                pdx[a, k] = dx
-                pdy[a, k] = dy
-                pf[a, k] = grad_factor(np.sqrt(r2), inv_h, kfac)
-            k += 1
+            k = keep_pair(a, b, dx, dy, r2, k, near, anchor, rects, nbr, pdx, pdy, pf, inv_h,
+                          kfac, scheme)
         count[a] = k
     most = 0
     for a in range(nf):
