@@ -207,6 +207,12 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
                 k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor,
                           rects, nbr, pdx, pdy, pf, k, inv_h, kfac, index_only, scheme)
         count[a] = k
+    return largest(count, nf)
+
+
+@njit(cache=True, inline="always")
+def largest(count, nf):
+    """The largest of ``count[:nf]`` (0 if empty)."""
     most = 0
     for a in range(nf):
         most = max(most, count[a])

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import keep_pair, obstacle_anchors, pair_list
+from .forces import keep_pair, largest, obstacle_anchors, pair_list
 from .ghosts import ghost_table, refresh_ghosts, with_ghosts
 from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
@@ -88,10 +88,7 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
             k = keep_pair(a, b, dx, dy, r2, k, near, anchor, rects, nbr, pdx, pdy, pf, inv_h,
                           kfac, scheme)
         count[a] = k
-    most = 0
-    for a in range(nf):
-        most = max(most, count[a])
-    return most
+    return largest(count, nf)
 
 
 @njit(cache=True, parallel=True, inline="always")
