@@ -77,9 +77,10 @@ def work_arrays(nf: int, verlet: bool = False) -> tuple:
     Verlet candidates (``verlet.build``; empty otherwise).
 
     The pair geometry and the implicit weights are float32: every pass reads them, and in
-    float64 they outgrow the L2 cache at a few thousand particles (measured on slope20_h5,
-    dx = 6 mm, 1 thread: 11-13 % of the step saved); their rounding, 6e-8 relative, is far
-    below the scheme's errors. Sums are accumulated in float64.
+    float64 they outgrow the L2 cache at a few thousand particles (slope20_h5, dx = 6 mm,
+    t = 0.6 s, Verlet list on, alternated processes: 1,310-1,344 -> 1,084-1,091 ns per
+    particle-step on 1 thread, 655 -> 640 on 2, where two caches hold them); their rounding,
+    6e-8 relative, is far below the scheme's errors. Sums are accumulated in float64.
     """
     shape = (nf, MAX_PAIRS)
     nc = nf if verlet else 0
