@@ -93,7 +93,7 @@ class Solver:
         self.u, self.v = scene.u.astype(float).copy(), scene.v.astype(float).copy()
         self.rho, self.m = scene.rho.astype(float).copy(), scene.mass.astype(float).copy()
         self.rho_acc = np.zeros_like(self.rho)
-        self.work = st.work_arrays(len(self.x), bool(self.scheme & sw.VERLET))
+        self.work = self._work_arrays()
         self.rows: list[Row] = []
         self.cnt = np.zeros(st.N_COUNTERS, dtype=np.int64)
         self.acc = np.array([0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0])
@@ -111,7 +111,11 @@ class Solver:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self.work = st.work_arrays(len(self.x), bool(self.scheme & sw.VERLET))
+        self.work = self._work_arrays()
+
+    def _work_arrays(self) -> tuple:
+        """The step loop's work arrays for the current particles and switches."""
+        return st.work_arrays(len(self.x), bool(self.scheme & sw.VERLET))
 
     @property
     def t(self) -> float:
