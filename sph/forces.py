@@ -131,7 +131,7 @@ MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % c
 
 @njit(cache=True, inline="always")
 def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor, rects, nbr, pdx,
-          pdy, pf, k, inv_h, kfac, index_only, scheme):
+          pdy, k, index_only, scheme):
     """Append the neighbours of a among sorted slots lo..hi-1; returns the new count."""
     kmax = nbr.shape[1]
     for kk in range(lo, hi):
@@ -149,16 +149,15 @@ def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor, rects,
             continue
         if r2 == 0.0:
             continue
-        k = keep_pair(a, b, dx, dy, r2, k, near, anchor, rects, nbr, pdx, pdy, pf, inv_h, kfac,
-                      scheme)
+        k = keep_pair(a, b, dx, dy, k, near, anchor, rects, nbr, pdx, pdy, scheme)
     return k
 
 
 @njit(cache=True, inline="always")
-def keep_pair(a, b, dx, dy, r2, k, near, anchor, rects, nbr, pdx, pdy, pf, inv_h, kfac,
-              scheme):
+def keep_pair(a, b, dx, dy, k, near, anchor, rects, nbr, pdx, pdy, scheme):
     """Append b, at x_a - x_b = (dx, dy) within the support, to a's pairs unless it is seen
-    through an obstacle; returns the new count (past ``nbr.shape[1]``: overflow, not written)."""
+    through an obstacle; returns the new count (past ``nbr.shape[1]``: overflow, not written).
+    The kernel factors are filled afterwards, for the whole row (``pair_weights``)."""
     if scheme & OBSTACLES:
         if blocked(a, b, near, anchor, rects):
             return k
@@ -166,8 +165,21 @@ def keep_pair(a, b, dx, dy, r2, k, near, anchor, rects, nbr, pdx, pdy, pf, inv_h
         nbr[a, k] = b
         pdx[a, k] = dx
         pdy[a, k] = dy
-        pf[a, k] = grad_factor(math.sqrt(r2), inv_h, kfac)
     return k + 1
+
+
+@njit(cache=True, inline="always")
+def pair_weights(a, k, pdx, pdy, pf, inv_h, kfac):
+    """(dW/dr) / r of a's first k pairs from their stored separations, in float32.
+
+    A loop of its own, without branches: the square root and the division are most of a pair's
+    cost, and here they vectorise (slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread: the Verlet
+    filter 360 -> 185 ns per fluid particle, measured with the weights computed inside the
+    filtering loop against this). The separations are the float32 ones the passes read.
+    """
+    for j in range(min(k, pf.shape[1])):
+        ex, ey = pdx[a, j], pdy[a, j]
+        pf[a, j] = grad_factor(math.sqrt(ex * ex + ey * ey), inv_h, kfac)
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -189,7 +201,7 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
     reach2 = reach * reach if index_only else 4.0 * h * h
     x0, y0, sx, sy = grid[0], grid[1], grid[2], grid[3]
     ncx, ncy, period = int(grid[4]), int(grid[5]), grid[6]
-    inv_h, kfac = 1.0 / h, sigma2d(h) / h
+    inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
     for a in prange(nf):
         xa, ya = x[a], y[a]
         ix = min(max(int((xa - x0) / sx), 0), ncx - 1)
@@ -205,7 +217,9 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
                 else:
                     lo, hi = start[row + max(ix - 1, 0)], start[row + min(ix + 1, ncx - 1) + 1]
                 k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor,
-                          rects, nbr, pdx, pdy, pf, k, inv_h, kfac, index_only, scheme)
+                          rects, nbr, pdx, pdy, k, index_only, scheme)
+        if not index_only:
+            pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)
 
@@ -217,6 +231,24 @@ def largest(count, nf):
     for a in range(nf):
         most = max(most, count[a])
     return most
+
+
+@njit(cache=True, parallel=True, inline="always")
+def reciprocals(rho):
+    """1 / rho of every particle: one division each, not one per pair."""
+    out = np.empty(rho.shape[0])
+    for i in prange(rho.shape[0]):
+        out[i] = 1.0 / rho[i]
+    return out
+
+
+@njit(cache=True, parallel=True, inline="always")
+def volumes(m, rho, wanted):
+    """m / rho of every particle (empty unless ``wanted``)."""
+    out = np.empty(rho.shape[0] if wanted else 0)
+    for i in prange(out.shape[0]):
+        out[i] = m[i] / rho[i]
+    return out
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -234,29 +266,31 @@ def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy
     Newtonian fluid's viscosity is K. Returns the largest viscosity found.
     """
     need_grad = (scheme & VISCOUS) and (scheme & (STRESS | VARIABLE_MU))
+    vol = volumes(m, rho, (scheme & DIFFUSION) != 0 or need_grad != 0)
     for a in prange(nf):
-        ua, va = u[a], v[a]
+        ua, va, rhoa = u[a], v[a], rho[a]
         dr = 0.0
+        diff = 0.0
         g00 = 0.0
         g01 = 0.0
         g10 = 0.0
         g11 = 0.0
         for k in range(count[a]):
             b = nbr[a, k]
-            wx, wy = pf[a, k] * pdx[a, k], pf[a, k] * pdy[a, k]
-            du, dv = ua - u[b], va - v[b]
+            ex, ey, f = np.float64(pdx[a, k]), np.float64(pdy[a, k]), np.float64(pf[a, k])
+            wx, wy = f * ex, f * ey
             dr += m[b] * ((ua - us[b]) * wx + (va - vs[b]) * wy)
             if scheme & DIFFUSION:
-                r2 = pdx[a, k] * pdx[a, k] + pdy[a, k] * pdy[a, k]
-                dr += (delta_ch * m[b] / rho[b] * 2.0 * (rho[a] - rho[b]) * pf[a, k] * r2
-                       / (r2 + eta2))
+                r2 = ex * ex + ey * ey
+                diff += vol[b] * (rhoa - rho[b]) * f * r2 / (r2 + eta2)
             if need_grad:
-                vb = m[b] / rho[b]
+                du, dv = ua - u[b], va - v[b]
+                vb = vol[b]
                 g00 -= vb * du * wx
                 g01 -= vb * du * wy
                 g10 -= vb * dv * wx
                 g11 -= vb * dv * wy
-        drho[a] = dr
+        drho[a] = dr + 2.0 * delta_ch * diff if scheme & DIFFUSION else dr
         if scheme & VISCOUS:
             if need_grad:
                 grad[a, 0] = g00
@@ -301,8 +335,10 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
     """
     stress = (scheme & VISCOUS) and (scheme & STRESS)
     laplacian = (scheme & VISCOUS) and not (scheme & (STRESS | IMPLICIT))
+    inv_rho = reciprocals(rho)
+    visc = -alpha * c_sound * h
     for a in prange(nf):
-        ua, va, ra = u[a], v[a], rho[a]
+        ua, va, ra, ira = u[a], v[a], rho[a], inv_rho[a]
         pa = p[a]
         sxa, sya, sxya = -pa, -pa, 0.0
         if stress:
@@ -313,34 +349,31 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
         ay = 0.0
         for k in range(count[a]):
             b = nbr[a, k]
-            dx, dy, f = pdx[a, k], pdy[a, k], pf[a, k]
+            dx, dy, f = np.float64(pdx[a, k]), np.float64(pdy[a, k]), np.float64(pf[a, k])
             wx, wy = f * dx, f * dy
             rb = rho[b]
             mb = m[b]
-            kab = mb / (ra * rb)
+            kab = mb * ira * inv_rho[b]
             vr = (ua - us[b]) * dx + (va - vs[b]) * dy
             pb = p[b]
             if b >= nf and vr < 0.0 and pa + pb < 0.0:
                 pb = -pa  # a wall does not pull a particle that moves into it
-            sxx = sxa - pb
-            syy = sya - pb
-            sxy = sxya
+            r2 = dx * dx + dy * dy
+            # computed for every pair and zero for those that separate: whether a pair
+            # approaches is random from one to the next, a branch on it was mispredicted
+            pi_ab = visc * min(vr, 0.0) / ((r2 + eta2) * 0.5 * (ra + rb))
+            sxx = (sxa - pb) * kab - mb * pi_ab
+            syy = (sya - pb) * kab - mb * pi_ab
             if stress:
-                sxx += txx[b]
-                syy += tyy[b]
-                sxy += txy[b]
-            sxx *= kab
-            syy *= kab
-            sxy *= kab
-            if vr < 0.0:
-                r2 = dx * dx + dy * dy
-                pi_ab = -alpha * c_sound * h * vr / ((r2 + eta2) * 0.5 * (ra + rb))
-                sxx -= mb * pi_ab
-                syy -= mb * pi_ab
-            ax += sxx * wx + sxy * wy
-            ay += sxy * wx + syy * wy
+                sxx += txx[b] * kab
+                syy += tyy[b] * kab
+                sxy = (sxya + txy[b]) * kab
+                ax += sxx * wx + sxy * wy
+                ay += sxy * wx + syy * wy
+            else:
+                ax += sxx * wx
+                ay += syy * wy
             if laplacian:
-                r2 = dx * dx + dy * dy
                 musum = mu[a] + mu[b]
                 mab = 4.0 * mu[a] * mu[b] / musum if musum > 0.0 else 0.0
                 lv = kab * mab * f * r2 / (r2 + eta2)

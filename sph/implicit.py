@@ -31,9 +31,11 @@ def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pdx, pdy, pf, c
         k = 0
         for q in range(count[a]):
             b = nbr[a, q]
-            r2 = pdx[a, q] * pdx[a, q] + pdy[a, q] * pdy[a, q]
-            mab = 4.0 * mu[a] * mu[b] / (mu[a] + mu[b])
-            w = -dt * m[b] * mab * pf[a, q] * r2 / (ra * rho[b] * (r2 + eta2))
+            ex, ey = np.float64(pdx[a, q]), np.float64(pdy[a, q])
+            r2 = ex * ex + ey * ey
+            # one division per pair: mu_ab = 4 mu_a mu_b / (mu_a + mu_b) folded in
+            w = (-dt * m[b] * 4.0 * mu[a] * mu[b] * np.float64(pf[a, q]) * r2
+                 / ((mu[a] + mu[b]) * ra * rho[b] * (r2 + eta2)))
             d += w
             j, s = b, 1.0
             if b >= nf:

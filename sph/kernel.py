@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 SUPPORT = 2.0  # kernel support in units of h
+F32 = np.float32  # exact for the constants below: keeps float32 arithmetic in float32
 
 
 @njit(cache=True, inline="always")
@@ -48,9 +50,15 @@ def dw_dr(r: float, h: float) -> float:
 
 @njit(cache=True, inline="always")
 def grad_factor(r, inv_h, kfac):
-    """(dW/dr) / r of the cubic spline, with inv_h = 1/h and kfac = sigma / h hoisted."""
+    """(dW/dr) / r of the cubic spline for 0 < r < 2h, with inv_h = 1/h and kfac = sigma / h
+    hoisted; in the precision of its arguments (float32 in the pair list).
+
+    Both branches are computed and one is selected: where q < 1 or not is random from one pair
+    to the next, so a branch would be mispredicted often, and a loop free of branches over a
+    particle's pairs vectorises (``forces.pair_weights``).
+    """
     q = r * inv_h
-    if q < 1.0:
-        return kfac * (-3.0 + 2.25 * q) * inv_h
-    t = 2.0 - q
-    return -kfac * 0.75 * t * t / r
+    inner = kfac * (F32(-3.0) + F32(2.25) * q) * inv_h
+    t = F32(2.0) - q
+    outer = -kfac * F32(0.75) * t * t / r
+    return inner if q < F32(1.0) else outer
