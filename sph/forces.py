@@ -133,39 +133,39 @@ MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % c
 def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor, rects, nbr, pdx,
           pdy, k, index_only, scheme):
     """Append the neighbours of a among sorted slots lo..hi-1; returns the new count."""
-    kmax = nbr.shape[1]
     for kk in range(lo, hi):
         dx = min_image(xa - xs[kk], period)
         dy = ya - ys[kk]
         r2 = dx * dx + dy * dy
-        if r2 >= reach2:
-            continue
         b = order[kk]
-        if index_only:  # a candidate may sit on a right now (a particle on its own image)
-            if b != a:
-                if k < kmax:
-                    nbr[a, k] = b
-                k += 1
-            continue
-        if r2 == 0.0:
-            continue
-        k = keep_pair(a, b, dx, dy, k, near, anchor, rects, nbr, pdx, pdy, scheme)
+        # a candidate may sit on a right now (a particle on its own image); a pair may not
+        near_enough = (r2 < reach2) & (b != a) if index_only else (r2 < reach2) & (r2 > 0.0)
+        k = keep_pair(a, b, dx, dy, near_enough, k, near, anchor, rects, nbr, pdx, pdy,
+                      not index_only, scheme)
     return k
 
 
 @njit(cache=True, inline="always")
-def keep_pair(a, b, dx, dy, k, near, anchor, rects, nbr, pdx, pdy, scheme):
-    """Append b, at x_a - x_b = (dx, dy) within the support, to a's pairs unless it is seen
-    through an obstacle; returns the new count (past ``nbr.shape[1]``: overflow, not written).
-    The kernel factors are filled afterwards, for the whole row (``pair_weights``)."""
+def keep_pair(a, b, dx, dy, keep, k, near, anchor, rects, nbr, pdx, pdy, geometry, scheme):
+    """Write b, at x_a - x_b = (dx, dy), at the end of a's row, which grows only if ``keep``
+    and b is not seen through an obstacle; returns the new count (past ``nbr.shape[1]``:
+    overflow, the last slot overwritten, and the caller must stop). With ``geometry``, the
+    separation is stored too; the kernel factors are filled afterwards, for the whole row
+    (``pair_weights``).
+
+    Whether a candidate is kept is random from one to the next, so it is not a branch: the
+    slot is written either way (on slope20_h5, dx = 6 mm, 1 thread, the Verlet filter went
+    from 360 to 145 ns per particle with this and ``pair_weights``).
+    """
     if scheme & OBSTACLES:
-        if blocked(a, b, near, anchor, rects):
-            return k
-    if k < nbr.shape[1]:
-        nbr[a, k] = b
-        pdx[a, k] = dx
-        pdy[a, k] = dy
-    return k + 1
+        if near[a] != 0 and near[b] != 0:  # rare (near an obstacle): predictable
+            keep = keep and not blocked(a, b, near, anchor, rects)
+    j = min(k, nbr.shape[1] - 1)
+    nbr[a, j] = b
+    if geometry:
+        pdx[a, j] = dx
+        pdy[a, j] = dy
+    return k + 1 if keep else k
 
 
 @njit(cache=True, inline="always")
@@ -174,8 +174,8 @@ def pair_weights(a, k, pdx, pdy, pf, inv_h, kfac):
 
     A loop of its own, without branches: the square root and the division are most of a pair's
     cost, and here they vectorise (slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread: the Verlet
-    filter 360 -> 185 ns per fluid particle, measured with the weights computed inside the
-    filtering loop against this). The separations are the float32 ones the passes read.
+    filter's share of this went from about 200 to 70 ns per particle). The separations are the
+    float32 ones the passes read.
     """
     for j in range(min(k, pf.shape[1])):
         ex, ey = pdx[a, j], pdy[a, j]

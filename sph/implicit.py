@@ -54,7 +54,10 @@ def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pdx, pdy, pf, c
 @njit(cache=True, parallel=True, inline="always")
 def _apply2(col, coef, diag, xu, xv, ou, ov):
     """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights: one pass over the matrix
-    for both velocity components."""
+    for both velocity components; returns xu . ou and xv . ov (CG's step length needs them:
+    a parallel loop of their own would cost another pass and another launch)."""
+    dot_u = 0.0
+    dot_v = 0.0
     for a in prange(xu.shape[0]):
         da = diag[a]
         su, sv = da * xu[a], da * xv[a]
@@ -66,6 +69,9 @@ def _apply2(col, coef, diag, xu, xv, ou, ov):
             su -= cw * xu[j]
             sv -= cw * xv[j]
         ou[a], ov[a] = su, sv
+        dot_u += xu[a] * su
+        dot_v += xv[a] * sv
+    return dot_u, dot_v
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -97,12 +103,7 @@ def _pcg2(col, coef, diag, bu, bv, xu, xv, tol, max_iter):
     for it in range(max_iter):
         if wu < tol and wv < tol:
             return it
-        _apply2(col, coef, diag, pu, pv, qu, qv)
-        pqu = 0.0
-        pqv = 0.0
-        for a in prange(n):
-            pqu += pu[a] * qu[a]
-            pqv += pv[a] * qv[a]
+        pqu, pqv = _apply2(col, coef, diag, pu, pv, qu, qv)
         au = rzu / pqu if wu >= tol and pqu > 0.0 else 0.0
         av = rzv / pqv if wv >= tol and pqv > 0.0 else 0.0
         rzu_new = 0.0

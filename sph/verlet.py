@@ -20,11 +20,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import blocked, largest, obstacle_anchors, pair_list, pair_weights
+from .forces import keep_pair, largest, obstacle_anchors, pair_list, pair_weights
 from .ghosts import ghost_table, refresh_ghosts, with_ghosts
 from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
-from .scheme import OBSTACLES
 
 MAX_CANDIDATES = 96  # within 2.6 h: 31 on the initial lattice at h = 1.2 dx, ~45 compressed
 
@@ -68,16 +67,9 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
                 pf, count, scheme):
     """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
     through an obstacle, pool ghosts mapped to their row of this step's table (``slot``,
-    -1 if the image is gone). Returns the largest neighbour count.
-
-    Whether a candidate is kept is random from one to the next, so it is not a branch: every
-    candidate is written at the row's end, which moves on only if it is kept (on slope20_h5,
-    dx = 6 mm, 1 thread, this and ``forces.pair_weights`` took the filter from 360 to 185 ns
-    per fluid particle).
-    """
+    -1 if the image is gone). Returns the largest neighbour count."""
     support2 = 4.0 * h * h
     inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
-    last = nbr.shape[1] - 1  # an overflowing row writes here; the caller raises
     for a in prange(nf):
         xa, ya = x[a], y[a]
         k = 0
@@ -91,15 +83,8 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
             dx = min_image(xa - x[b], period)
             dy = ya - y[b]
             r2 = dx * dx + dy * dy
-            keep = seen and r2 < support2 and r2 > 0.0
-            if scheme & OBSTACLES:
-                if keep and near[a] != 0 and near[b] != 0:
-                    keep = not blocked(a, b, near, anchor, rects)
-            j = min(k, last)
-            nbr[a, j] = b
-            pdx[a, j] = dx
-            pdy[a, j] = dy
-            k += 1 if keep else 0
+            k = keep_pair(a, b, dx, dy, seen & (r2 < support2) & (r2 > 0.0), k, near, anchor,
+                          rects, nbr, pdx, pdy, True, scheme)
         pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)
