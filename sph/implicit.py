@@ -130,11 +130,19 @@ def _pcg2(col, coef, diag, bu, bv, xu, xv, tol, max_iter):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def solve(u_star, v_star, col, coef, diag, u, v, tol, max_iter):
-    """Solve the viscous system for (u, v) from (u*, v*), starting from u*; the tolerance is
-    relative to the largest speed. Returns the iterations (both components together)."""
+def solve(u_star, v_star, col, coef, diag, u, v, tol, max_iter, du, dv):
+    """Solve the viscous system for (u, v) from (u*, v*); the tolerance is relative to the
+    largest speed. Returns the iterations (both components together).
+
+    CG starts from u* plus ``(du, dv)``, the correction u - u* of the last step (zeros for
+    the first), which then holds this step's: the viscous correction changes little from one
+    step to the next, so the start is closer than u* alone.
+    """
     scale = 1e-12
     for a in range(u_star.shape[0]):
-        u[a], v[a] = u_star[a], v_star[a]
+        u[a], v[a] = u_star[a] + du[a], v_star[a] + dv[a]
         scale = max(scale, abs(u_star[a]), abs(v_star[a]))
-    return _pcg2(col, coef, diag, u_star, v_star, u, v, tol * scale, max_iter)
+    its = _pcg2(col, coef, diag, u_star, v_star, u, v, tol * scale, max_iter)
+    for a in prange(u_star.shape[0]):
+        du[a], dv[a] = u[a] - u_star[a], v[a] - v_star[a]
+    return its

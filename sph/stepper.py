@@ -271,13 +271,14 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v):
-    """Backward-Euler viscous correction of (u, v) in place; returns the solver iterations."""
+def viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v, du, dv):
+    """Backward-Euler viscous correction of (u, v) in place, from the last step's correction
+    ``(du, dv)`` (updated; see ``implicit.solve``); returns the solver iterations."""
     count, nbr, pdx, pdy, pf = work[:5]
     col, cf, diag = work[10:13]
     viscous_system(nf, R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pdx, pdy, pf, col, cf, diag)
     u_star, v_star = u.copy(), v.copy()
-    return solve(u_star, v_star, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX)
+    return solve(u_star, v_star, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX, du, dv)
 
 
 @njit(cache=True, parallel=True)
@@ -307,6 +308,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     pool = np.empty((0, GHOST_COLS))
     slot = np.empty(0, dtype=np.int64)
     x_ref, y_ref = np.empty(0), np.empty(0)
+    # the start of the implicit solve, kept for one call like the list (same reason)
+    du_last, dv_last = np.zeros(nf if implicit else 0), np.zeros(nf if implicit else 0)
     for _step in range(max_steps):
         # a full window buffer is drained by the caller before the neighbourhood is built
         sample = (scheme & WINDOW) != 0 and acc[T] >= win[W_NEXT] - 1e-9
@@ -357,7 +360,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
-            n_its = viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v)
+            n_its = viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v, du_last, dv_last)
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1
