@@ -90,7 +90,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "viscous_scheme": (str, "auto", "auto (implicit where the explicit viscous dt limit would bind) | explicit (the paper) | implicit (backward Euler)"),
         "viscous_operator": (str, "laplacian", "laplacian (Morris 1997, default) | stress (the paper's sigma form)"),
         "density_diffusion": (float, 0.1, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
-        "neighbour_skin": (float, 0.3, "Verlet-list skin in units of h (0 = pairs from the cells every step, at most 1)"),
+        "neighbour_skin": (float, 0.3, "Verlet-list skin in units of h (0 = the list rebuilt every step, at most 1)"),
         "ghost_velocity": (str, "split", "split (free-slip image in continuity; Adami 2012) | no_slip (paper)"),
         "threads": (int, 0, "numba threads; 0 = all cores"),
     },

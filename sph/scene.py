@@ -35,8 +35,8 @@ class Numerics:
     # "split": ghosts carry the free-slip image of the velocity in continuity and artificial
     # viscosity, the no-slip one in the viscous term (Adami et al. 2012); "no_slip": the paper's
     ghost_velocity: str = "split"
-    # Verlet-list skin in units of h (``sph.verlet``); 0 builds the pairs from the cells at
-    # every step
+    # Verlet-list skin in units of h (``sph.verlet``); 0 rebuilds the list at every step in
+    # which a particle moved
     neighbour_skin: float = 0.3
 
     @property

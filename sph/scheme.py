@@ -19,8 +19,6 @@ DIFFUSION      the delta-SPH density diffusion (Molteni & Colagrossi 2009)
 WINDOW         the obstacle-window pressure probe, sampled inside the loop
 SPLIT          ghosts carry their free-slip image in continuity and the artificial
                viscosity (``ghosts.slip_velocity``), the no-slip one in the viscous term
-VERLET         pairs from a Verlet list with a skin, rebuilt when particles have moved
-               (``verlet``), instead of from the cells at every step
 =============  ===========================================================================
 """
 from __future__ import annotations
@@ -29,10 +27,10 @@ from typing import Any, Callable
 
 from numba import typeof, types
 
-VISCOUS, STRESS, IMPLICIT, VARIABLE_MU, OBSTACLES, DIFFUSION, WINDOW, SPLIT, VERLET = (
-    1 << k for k in range(9))
+VISCOUS, STRESS, IMPLICIT, VARIABLE_MU, OBSTACLES, DIFFUSION, WINDOW, SPLIT = (
+    1 << k for k in range(8))
 NAMES = ("viscous", "stress", "implicit", "variable_mu", "obstacles", "diffusion", "window",
-         "split", "verlet")
+         "split")
 # the unspecialised path: every term that is a no-op when its parameter is zero is computed
 # anyway (a viscosity law returning a constant, zero obstacles, zero diffusion); a benchmark
 # baseline, and a check that specialising changes no result
@@ -40,7 +38,7 @@ GENERAL = VISCOUS | VARIABLE_MU | OBSTACLES | DIFFUSION
 
 
 def switches(viscous: bool, stress: bool, implicit: bool, variable_mu: bool, obstacles: bool,
-             diffusion: bool, window: bool, split: bool = False, verlet: bool = False) -> int:
+             diffusion: bool, window: bool, split: bool = False) -> int:
     """The switch word of a scene; terms that cannot apply are dropped (a stress form or a
     variable viscosity without viscosity, the implicit scheme without the Laplacian form)."""
     bits = 0
@@ -60,8 +58,6 @@ def switches(viscous: bool, stress: bool, implicit: bool, variable_mu: bool, obs
         bits |= WINDOW
     if split:
         bits |= SPLIT
-    if verlet:
-        bits |= VERLET
     return bits
 
 

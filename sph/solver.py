@@ -84,7 +84,7 @@ class Solver:
             implicit=scene.viscous_scheme == "implicit",
             variable_mu=not scene.rheology.is_newtonian, obstacles=len(d.obstacles) > 0,
             diffusion=num.density_diffusion > 0.0, window=self.window is not None,
-            split=num.ghost_velocity == "split", verlet=num.neighbour_skin > 0.0)
+            split=num.ghost_velocity == "split")
         if general:
             self.scheme |= sw.GENERAL
         if threads:
@@ -115,7 +115,7 @@ class Solver:
 
     def _work_arrays(self) -> tuple:
         """The step loop's work arrays for the current particles and switches."""
-        return st.work_arrays(len(self.x), bool(self.scheme & sw.VERLET))
+        return st.work_arrays(len(self.x))
 
     @property
     def t(self) -> float:

@@ -4,10 +4,10 @@ A step is a symplectic Euler step with one evaluation of the rates, in which den
 position, is advanced with the newest velocity (updating rho and u both from old values is
 forward Euler for the acoustic waves, which grows without bound):
 
-1. ``neighbourhood``: mirror ghosts of the particles near walls, bin all particles in cells,
-   and ``pair_list``: each fluid particle's neighbours, read by every pass below (with the
-   VERLET switch, ``verlet``: ghosts refreshed from a pool and pairs filtered from a list of
-   candidates, both rebuilt only once a particle has moved half the skin);
+1. ``verlet``: mirror ghosts of the particles near walls, refreshed from a pool, and each
+   fluid particle's pairs, filtered from its list of candidates, both rebuilt once a particle
+   has moved half the skin (at every step without a skin); every pass below reads the pairs.
+   (``fresh_pairs`` builds them from the cells at once, for probes between calls.)
 2. ``continuity_and_gradient``: d rho/dt from the current positions and velocities (u^{n+1} of
    the last step), the velocity gradient, apparent viscosity and stress; then
    ``update_density``: rho += dt_last d rho/dt and, every n steps, the reset of each density
@@ -29,7 +29,7 @@ interval (it is due every two or three steps) into a buffer that the caller drai
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
 viscous_factor, length, height, period, smoothing_interval, density diffusion delta,
-Verlet skin (in units of h; used with the VERLET switch).
+Verlet skin (in units of h).
 Flags (``flg``): upstream wall, downstream wall, top wall, outflow (runtime: cheap tests in
 the guard).
 """
@@ -46,7 +46,7 @@ from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_ve
 from .implicit import solve, viscous_system
 from .neighbours import sorted_cells
 from .probes import window_sample
-from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VERLET, VISCOUS, WINDOW
+from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
 from .verlet import MAX_CANDIDATES, build, moved_beyond, neighbourhood_from_list
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA, SKIN = \
@@ -70,11 +70,11 @@ WINDOW_ROWS = 512
 LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in ``cnt`` order
 
 
-def work_arrays(nf: int, verlet: bool = False) -> tuple:
+def work_arrays(nf: int) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
     pair list (count, nbr, x_ab, y_ab, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
-    accelerations, the implicit system (columns, weights, diagonal) and, with ``verlet``, the
-    Verlet candidates (``verlet.build``; empty otherwise).
+    accelerations, the implicit system (columns, weights, diagonal) and the Verlet candidates
+    (``verlet.build``).
 
     The pair geometry and the implicit weights are float32: every pass reads them, and in
     float64 they outgrow the L2 cache at a few thousand particles (slope20_h5, dx = 6 mm,
@@ -83,13 +83,12 @@ def work_arrays(nf: int, verlet: bool = False) -> tuple:
     6e-8 relative, is far below the scheme's errors. Sums are accumulated in float64.
     """
     shape = (nf, MAX_PAIRS)
-    nc = nf if verlet else 0
     f32 = np.float32
     return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32),
             np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32),
             np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)), np.zeros(nf), np.zeros(nf),
             np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=f32), np.zeros(nf),
-            np.zeros((nc, MAX_CANDIDATES), dtype=np.int32), np.zeros(nc, dtype=np.int64))
+            np.zeros((nf, MAX_CANDIDATES), dtype=np.int32), np.zeros(nf, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -315,23 +314,19 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         sample = (scheme & WINDOW) != 0 and acc[T] >= win[W_NEXT] - 1e-9
         if sample and win[W_COUNT] >= wbuf.shape[0]:
             return WINDOW_FULL, ng_last
-        if scheme & VERLET:
-            if _step == 0 or moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
-                pool, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments, concave,
-                                     convex, cand, ncand)
-                if most_c > cand.shape[1]:
-                    raise RuntimeError("a particle has more Verlet candidates than the list "
-                                       "holds (compressed, or sph.neighbour_skin too large)")
-                slot = np.empty(pool.shape[0], dtype=np.int64)
-                x_ref, y_ref = x.copy(), y.copy()
-                cnt[REBUILDS] += 1
-            gh, X, Y, U, V, R, P, M, most = neighbourhood_from_list(
-                pool, cand, ncand, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
-                prm[GY], prm[RHO0], prm[P0], prm[C] * prm[C], segments, concave, convex, rects,
-                nbr, pdx, pdy, pf, count, scheme)
-        else:
-            gh, X, Y, U, V, R, P, M, _grid, _start, _order, most = fresh_pairs(
-                x, y, u, v, rho, m, prm, segments, concave, convex, rects, work, scheme)
+        if _step == 0 or moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
+            pool, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments, concave, convex,
+                                 cand, ncand)
+            if most_c > cand.shape[1]:
+                raise RuntimeError("a particle has more Verlet candidates than the list "
+                                   "holds (compressed, or sph.neighbour_skin too large)")
+            slot = np.empty(pool.shape[0], dtype=np.int64)
+            x_ref, y_ref = x.copy(), y.copy()
+            cnt[REBUILDS] += 1
+        gh, X, Y, U, V, R, P, M, most = neighbourhood_from_list(
+            pool, cand, ncand, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
+            prm[GY], prm[RHO0], prm[P0], prm[C] * prm[C], segments, concave, convex, rects,
+            nbr, pdx, pdy, pf, count, scheme)
         mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
                                                       rho_acc, prm, rheo, cnt, acc, work, scheme)
         n_all = X.shape[0]

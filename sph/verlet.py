@@ -73,7 +73,7 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
     for a in prange(nf):
         xa, ya = x[a], y[a]
         k = 0
-        for q in range(ncand[a]):
+        for q in range(min(ncand[a], cand.shape[1])):  # past it: overflow, caller raises
             b = cand[a, q]
             seen = True
             if b >= nf:

@@ -33,7 +33,7 @@ def test_scene_switches():
     water = _solver("dambreak_water", {"run.t_end": 0.01})
     # Newtonian: no apparent viscosity, no obstacle, no window; split ghost velocity and
     # delta-SPH (defaults)
-    assert water.scheme == sw.VISCOUS | sw.SPLIT | sw.DIFFUSION | sw.VERLET
+    assert water.scheme == sw.VISCOUS | sw.SPLIT | sw.DIFFUSION
     paper = _solver("dambreak_water", {"run.t_end": 0.01, "sph.density_diffusion": 0.0,
                                        "sph.ghost_velocity": "no_slip",
                                        "sph.neighbour_skin": 0.0})
@@ -41,7 +41,7 @@ def test_scene_switches():
     flume = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.01,
                                    "sph.viscous_scheme": "implicit"})
     assert flume.scheme == (sw.VISCOUS | sw.IMPLICIT | sw.VARIABLE_MU | sw.OBSTACLES | sw.WINDOW
-                            | sw.SPLIT | sw.DIFFUSION | sw.VERLET)
+                            | sw.SPLIT | sw.DIFFUSION)
     ref = _solver("slope20_h0", {"sph.dx": 0.02, "run.t_end": 0.01})
     assert not ref.scheme & sw.OBSTACLES and ref.scheme & sw.WINDOW  # the reference window only
 
@@ -50,7 +50,7 @@ def test_specialised_water_matches_general_path():
     """Dropping the terms that are zero for water changes no bit of the result."""
     over = {"sph.dx": 0.01, "run.t_end": 0.02}
     fast, slow = _solver("dambreak_water", over), _solver("dambreak_water", over, general=True)
-    assert slow.scheme == sw.GENERAL | sw.SPLIT | sw.VERLET and fast.scheme != slow.scheme
+    assert slow.scheme == sw.GENERAL | sw.SPLIT and fast.scheme != slow.scheme
     a, b = fast.run(), slow.run()
     assert a.steps == b.steps > 10
     for name in ("x", "y", "u", "v", "rho"):

@@ -1,5 +1,6 @@
 """Verlet neighbour lists (sph.verlet): the ghost pool refreshed at moved positions is the fresh
-ghost table, and a run with a skin is the run without one up to rounding."""
+ghost table, the pairs filtered from the list are those found in the cells, and a run with a
+skin is the run with the list rebuilt at every step up to rounding."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,6 +10,7 @@ from compare import cases
 from compare.case import CaseError
 from compare.sph_adapter import probes_of, scene_of
 from sph import stepper as st
+from sph import verlet
 from sph.ghosts import ghost_table, make_ghosts, refresh_ghosts
 from sph.solver import Solver
 
@@ -46,6 +48,54 @@ def test_pool_refreshed_after_moves_is_the_fresh_ghost_table():
         np.testing.assert_array_equal(live, np.arange(got.shape[0]))
 
 
+def test_pairs_from_the_list_are_the_pairs_from_the_cells():
+    """A list built at one position, particles then moved by up to half the skin: each
+    particle's pairs filtered from it (neighbour, separation, kernel factor) are the ones the
+    cell scan finds at the new positions, ghosts included, obstacle pairs cut alike."""
+    s = _solver("slope20_h5", {"sph.dx": 0.01, "run.t_end": 0.01})
+    x, y, u, v, rho, m, _ = s._arrays()
+    segments, concave, convex, rects = s.walls
+    # particles crowded around the obstacle, where pairs are cut and images come and go
+    rng = np.random.default_rng(2)
+    keep = lambda px, py: ~((px > 0.995) & (px < 1.015) & (py < 0.055))
+    xa, ya = rng.uniform(0.95, 1.06, 60), rng.uniform(0.005, 0.08, 60)
+    xa, ya = xa[keep(xa, ya)], ya[keep(xa, ya)]
+    x, y = np.concatenate([x, xa]), np.concatenate([y, ya])
+    u, v = np.zeros_like(x), np.zeros_like(x)
+    rho, m = np.full_like(x, rho[0]), np.full_like(x, m[0])
+    prm, h = s.prm, s.h
+    skin = prm[st.SKIN] * h
+    work_list, work_cells = st.work_arrays(len(x)), st.work_arrays(len(x))
+    cand, ncand = work_list[13], work_list[14]
+    pool, most = verlet.build(x, y, h, skin, prm[st.PERIOD], segments, concave, convex, cand,
+                              ncand)
+    assert most <= cand.shape[1]
+    ang = rng.uniform(0, 2 * np.pi, len(x))
+    r = 0.5 * skin * np.sqrt(rng.uniform(0, 1, len(x)))
+    xm, ym = x + r * np.cos(ang), y + r * np.sin(ang)
+    count, nbr, pdx, pdy, pf = work_list[:5]
+    slot = np.empty(pool.shape[0], dtype=np.int64)
+    got = verlet.neighbourhood_from_list(
+        pool, cand, ncand, slot, xm, ym, u, v, rho, m, h, prm[st.PERIOD], prm[st.GX],
+        prm[st.GY], prm[st.RHO0], prm[st.P0], prm[st.C] ** 2, segments, concave, convex,
+        rects, nbr, pdx, pdy, pf, count, s.scheme)
+    want = st.fresh_pairs(xm, ym, u, v, rho, m, prm, segments, concave, convex, rects,
+                          work_cells, s.scheme)
+    np.testing.assert_array_equal(got[0], want[0])  # the same ghosts, in the same order
+    count_c, nbr_c, pdx_c, pdy_c, pf_c = work_cells[:5]
+    np.testing.assert_array_equal(count, count_c)
+    cut = 0
+    for a in range(len(x)):
+        k = count[a]
+        i, j = np.argsort(nbr[a, :k]), np.argsort(nbr_c[a, :k])
+        np.testing.assert_array_equal(nbr[a, :k][i], nbr_c[a, :k][j])
+        for mine, theirs in ((pdx, pdx_c), (pdy, pdy_c), (pf, pf_c)):
+            np.testing.assert_array_equal(mine[a, :k][i], theirs[a, :k][j])
+        near = np.hypot(xm[a] - got[1], ym[a] - got[2]) < 2 * h
+        cut += int(near.sum()) - 1 - k
+    assert cut > 0  # some pairs were seen through the obstacle, and cut by both
+
+
 @pytest.mark.parametrize("name, over, tol", [
     # obstacle, implicit viscosity: rounding may move the solver's stop by an iteration, so
     # the velocities agree to the solver's tolerance
@@ -54,13 +104,14 @@ def test_pool_refreshed_after_moves_is_the_fresh_ghost_table():
 ])
 def test_skin_changes_only_rounding(name, over, tol):
     """Same steps, same ghosts, the state equal to rounding: the pairs are the same, only their
-    order within a particle's list differs. The list is rebuilt far less than every step."""
+    order within a particle's list differs. Without a skin the list is rebuilt at every step
+    (every particle moves in every step), with one far less often."""
     fresh = _solver(name, {**over, "sph.neighbour_skin": 0.0})
     skin = _solver(name, {**over, "sph.neighbour_skin": 0.5})
     a, b = fresh.run(), skin.run()
     assert a.steps == b.steps > 100
     assert fresh.ghosts_last == skin.ghosts_last > 0
-    assert fresh.cnt[st.REBUILDS] == 0
+    assert fresh.cnt[st.REBUILDS] == a.steps
     assert 1 <= skin.cnt[st.REBUILDS] < a.steps / 4
     for q in ("x", "y", "u", "v"):
         va, vb = getattr(a, q), getattr(b, q)
