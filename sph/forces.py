@@ -154,8 +154,9 @@ def keep_pair(a, b, dx, dy, keep, k, near, anchor, rects, nbr, pdx, pdy, geometr
     (``pair_weights``).
 
     Whether a candidate is kept is random from one to the next, so it is not a branch: the
-    slot is written either way (on slope20_h5, dx = 6 mm, 1 thread, the Verlet filter went
-    from 360 to 145 ns per particle with this and ``pair_weights``).
+    slot is written either way (on slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread, the Verlet
+    filter went from 317 to 145 ns per particle, ghosts counted, with this and
+    ``pair_weights``).
     """
     if scheme & OBSTACLES:
         if near[a] != 0 and near[b] != 0:  # rare (near an obstacle): predictable
@@ -174,8 +175,8 @@ def pair_weights(a, k, pdx, pdy, pf, inv_h, kfac):
 
     A loop of its own, without branches: the square root and the division are most of a pair's
     cost, and here they vectorise (slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread: the Verlet
-    filter's share of this went from about 200 to 70 ns per particle). The separations are the
-    float32 ones the passes read.
+    filter took 276-302 ns per fluid particle with the factors computed in its own loop,
+    183-191 with this one). The separations are the float32 ones the passes read.
     """
     for j in range(min(k, pf.shape[1])):
         ex, ey = pdx[a, j], pdy[a, j]
