@@ -10,7 +10,7 @@ import pytest
 
 from compare import cases
 from compare.cli import main
-from compare.sph_adapter import probes_of, scene_of
+from compare.sph_adapter import scene_of
 from sph import health as H
 from sph import stepper as st
 from sph.solver import SimulationError, Solver
