@@ -88,7 +88,7 @@ def blocked(a, b, near, anchor, rects):
     continuity sum behind in its neighbour's density, which then ratchets up (measured on
     slope20_h5 at dx = 1 cm: rho/rho0 = 1.2 at the face below the corner).
     """
-    if near[a] == 0 or near[b] == 0:
+    if near[a] == 0 or near[b] == 0:  # most pairs, far from any obstacle: predictable
         return False
     ax, ay, bx, by = anchor[a, 0], anchor[a, 1], anchor[b, 0], anchor[b, 1]
     for k in range(rects.shape[0]):
@@ -158,9 +158,8 @@ def keep_pair(a, b, dx, dy, keep, k, near, anchor, rects, nbr, pdx, pdy, geometr
     filter went from 317 to 145 ns per particle, ghosts counted, with this and
     ``pair_weights``).
     """
-    if scheme & OBSTACLES:
-        if near[a] != 0 and near[b] != 0:  # rare (near an obstacle): predictable
-            keep = keep and not blocked(a, b, near, anchor, rects)
+    if scheme & OBSTACLES:  # ``&``, not ``and``: a branch on ``keep`` would be mispredicted
+        keep = keep & (not blocked(a, b, near, anchor, rects))
     j = min(k, nbr.shape[1] - 1)
     nbr[a, j] = b
     if geometry:
@@ -195,8 +194,8 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
     ``xs, ys`` are the coordinates in cell order (``xs[k] = x[order[k]]``): the three cells of
     a row of the 3 x 3 block are consecutive in that order, so each row is one contiguous scan
     (a periodic grid wraps the row ends into separate scans). Returns the largest neighbour
-    count (more than ``nbr.shape[1]`` means overflow: pairs past the end were dropped and the
-    caller must stop).
+    count (more than ``nbr.shape[1]`` means overflow: pairs past the end overwrote the last
+    slot, and the caller must stop).
     """
     index_only = reach > 0.0
     reach2 = reach * reach if index_only else 4.0 * h * h

@@ -114,7 +114,7 @@ class Solver:
         self.work = self._work_arrays()
 
     def _work_arrays(self) -> tuple:
-        """The step loop's work arrays for the current particles and switches."""
+        """The step loop's work arrays for the current number of particles."""
         return st.work_arrays(len(self.x))
 
     @property
