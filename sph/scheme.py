@@ -66,15 +66,17 @@ def describe(bits: int) -> list[str]:
     return [name for k, name in enumerate(NAMES) if bits & (1 << k)]
 
 
-def compiled_for(dispatcher: Any, args: tuple, bits: int) -> Callable:
-    """The variant of a ``literally``-specialised kernel for ``args`` and switch word ``bits``,
-    as a direct entry point (compiled or loaded from the cache once per process).
+def compiled_for(dispatcher: Any, args: tuple, bits: int | None = None) -> Callable:
+    """The variant of a ``literally``-specialised kernel for ``args`` and switch word ``bits``
+    (without ``bits``: of a plain kernel for ``args``), as a direct entry point (compiled or
+    loaded from the cache once per process). The entry point does not check its arguments:
+    call it only with arguments of the types of ``args``.
 
     Calling the dispatcher itself with a plain int would, on every call, first try to compile
     a non-literal variant (the whole untyped pipeline, inlining included: seconds) before
     ``literally`` redirects it; asking for the literal signature skips that.
     """
-    sig = tuple(typeof(a) for a in args) + (types.literal(bits),)
+    sig = tuple(typeof(a) for a in args) + (() if bits is None else (types.literal(bits),))
     found = dispatcher.overloads.get(sig)
     if found is None:
         dispatcher.compile(sig)

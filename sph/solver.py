@@ -104,9 +104,11 @@ class Solver:
         self.health: Monitor | None = Monitor.for_scene(scene)  # None: no blow-up checks
 
     def __getstate__(self) -> dict:
-        """Checkpoints leave out the work arrays (rewritten by every step before use)."""
+        """Checkpoints leave out the work arrays (rewritten by every step before use) and the
+        compiled entry points (loaded again on resume)."""
         state = dict(self.__dict__)
         state["work"] = None
+        state["kernels"] = None
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -128,11 +130,38 @@ class Solver:
     def _arrays(self) -> tuple:
         return (self.x, self.y, self.u, self.v, self.rho, self.m, self.rho_acc)
 
+    def _step_args(self, t_stop: float, max_steps: int) -> tuple:
+        return (*self._arrays(), self.prm, self.flg, self.rheo, *self.walls, self.cnt,
+                self.acc, float(t_stop), float(self.scene.t_end), int(max_steps), self.work,
+                self.win, self.wbuf)
+
+    def _state_args(self) -> tuple:
+        return (*self._arrays(), self.prm, self.rheo, *self.walls, self.cnt, self.acc,
+                self.work, self.scheme)
+
+    def load_kernels(self) -> float:
+        """Load the scene's compiled step loop and probe-state kernel from numba's cache (or
+        compile them) now, once per solver; returns the seconds it took.
+
+        ``run`` calls it before its clock starts, so a run's wall time is its stepping and
+        probes, like the solve time other codes report: loading takes about 0.08 s in each
+        process, a compile a minute or two (reported apart, as ``kernel_load_s``). The entry
+        points are kept: asking the dispatcher again costs about 1 ms per call (typing 23
+        arguments), and the argument types never change during a run.
+        """
+        t0 = time.perf_counter()
+        # the state arrays are the ones a caller may replace: a new type means new kernels
+        key = tuple((a.dtype, a.ndim, a.flags.c_contiguous) for a in self._arrays())
+        if getattr(self, "kernels", None) is None or self.kernels[2] != key:
+            self.kernels = (sw.compiled_for(st.run_steps, self._step_args(0.0, 0), self.scheme),
+                            sw.compiled_for(st.state_now, self._state_args()), key)
+        return time.perf_counter() - t0
+
     def state(self) -> State:
         """The current state with ghosts and cells, for probes (applies the pending density
         update, which the next step then skips)."""
-        out = st.state_now(*self._arrays(), self.prm, self.rheo, *self.walls, self.cnt,
-                           self.acc, self.work, self.scheme)
+        self.load_kernels()
+        out = self.kernels[1](*self._state_args())
         X, Y, U, V, R, P, M, grid, start, order = out[:10]
         self.mu = out[10][: len(self.x)].copy() if len(out[10]) else np.zeros(len(self.x))
         return State(self.t, len(self.x), X, Y, U, V, R, P, M, self.h, self.scene.numerics.dx,
@@ -140,12 +169,10 @@ class Solver:
 
     def advance_to(self, t_stop: float, max_steps: int = CHUNK) -> None:
         """Step until ``t_stop`` (or ``max_steps``), removing particles past the outflow."""
+        self.load_kernels()
         while self.t < t_stop and max_steps > 0:
             before = self.steps
-            args = (*self._arrays(), self.prm, self.flg, self.rheo, *self.walls, self.cnt,
-                    self.acc, float(t_stop), float(self.scene.t_end), int(max_steps), self.work,
-                    self.win, self.wbuf)
-            reason, ng = sw.compiled_for(st.run_steps, args, self.scheme)(*args, self.scheme)
+            reason, ng = self.kernels[0](*self._step_args(t_stop, max_steps), self.scheme)
             self._drain_window()
             max_steps -= self.steps - before
             if self.steps > before:  # a call that only drained the window built no ghosts
@@ -189,6 +216,8 @@ class Solver:
             self.next_snap = 0.0 if snapshot_interval > 0 else math.inf
             self.mass0 = float(self.m.sum())
             self.wall_before = 0.0
+            self.kernel_load_s = 0.0
+        self.kernel_load_s = getattr(self, "kernel_load_s", 0.0) + self.load_kernels()
         t0 = time.perf_counter()
         last_report = last_checkpoint = t0
         try:
@@ -241,6 +270,7 @@ class Solver:
                          self.mass_out, int(self.cnt[st.CLAMPS]), float(self.acc[st.DTMIN]),
                          float(self.acc[st.DTMAX]),
                          {"switches": sw.describe(self.scheme),
+                          "kernel_load_s": self.kernel_load_s,
                           "clamped_deep": int(self.cnt[st.DEEP]),
                           "viscous_solver_iterations": int(self.cnt[st.ITERS]),
                           "viscous_solves_capped": int(self.cnt[st.CAPPED]),
