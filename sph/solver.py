@@ -94,6 +94,7 @@ class Solver:
         self.rho, self.m = scene.rho.astype(float).copy(), scene.mass.astype(float).copy()
         self.rho_acc = np.zeros_like(self.rho)
         self.work = self._work_arrays()
+        self.lists = st.list_state(len(self.x))  # kept across calls and in checkpoints
         self.rows: list[Row] = []
         self.cnt = np.zeros(st.N_COUNTERS, dtype=np.int64)
         self.acc = np.array([0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0])
@@ -133,7 +134,7 @@ class Solver:
     def _step_args(self, t_stop: float, max_steps: int) -> tuple:
         return (*self._arrays(), self.prm, self.flg, self.rheo, *self.walls, self.cnt,
                 self.acc, float(t_stop), float(self.scene.t_end), int(max_steps), self.work,
-                self.win, self.wbuf)
+                self.lists, self.win, self.wbuf)
 
     def _state_args(self) -> tuple:
         return (*self._arrays(), self.prm, self.rheo, *self.walls, self.cnt, self.acc,
@@ -172,7 +173,9 @@ class Solver:
         self.load_kernels()
         while self.t < t_stop and max_steps > 0:
             before = self.steps
-            reason, ng = self.kernels[0](*self._step_args(t_stop, max_steps), self.scheme)
+            reason, ng, *rebuilt = self.kernels[0](*self._step_args(t_stop, max_steps),
+                                                   self.scheme)
+            self.lists = (*rebuilt, *self.lists[4:])
             self._drain_window()
             max_steps -= self.steps - before
             if self.steps > before:  # a call that only drained the window built no ghosts
@@ -197,6 +200,8 @@ class Solver:
         keep = ~gone
         for name in ("x", "y", "u", "v", "rho", "m", "rho_acc"):
             setattr(self, name, getattr(self, name)[keep])
+        pool, slot, _, _, cand, ncand, du, dv = self.lists  # the list is rebuilt at next step
+        self.lists = (pool, slot, np.empty(0), np.empty(0), cand, ncand, du[keep], dv[keep])
 
     # ------------------------------------------------------------------ the run
     def run(self, progress: Callable[[float, float, int, float, str], None] | None = None,

@@ -24,7 +24,9 @@ the end of the step that reaches their time, so no step is shortened for them.
 The scene's switch word ``scheme`` (``sph.scheme``) is made a numba literal, so each scene
 runs a variant compiled for the terms it has. Work arrays (pair list, per-particle rates,
 the implicit system) are allocated once by the caller (``work_arrays``) and reused by every
-step. With the WINDOW switch, the obstacle-window probe is sampled inside the loop at its
+step; the Verlet list and the implicit solve's start outlive a call (``list_state``): a
+list rebuilt at every call cost, at 160k particles and 3 steps a call, more than the steps'
+own filtering. With the WINDOW switch, the obstacle-window probe is sampled inside the loop at its
 interval (it is due every two or three steps) into a buffer that the caller drains.
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
@@ -73,8 +75,8 @@ LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in `
 def work_arrays(nf: int) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
     pair list (count, nbr, x_ab, y_ab, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
-    accelerations, the implicit system (columns, weights, diagonal) and the Verlet candidates
-    (``verlet.build``).
+    accelerations, the implicit system (columns, weights, diagonal). Each step rewrites them
+    before it reads them.
 
     The pair geometry and the implicit weights are float32: every pass reads them, and in
     float64 they outgrow the L2 cache at a few thousand particles (slope20_h5, dx = 6 mm,
@@ -87,8 +89,21 @@ def work_arrays(nf: int) -> tuple:
     return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32),
             np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32),
             np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)), np.zeros(nf), np.zeros(nf),
-            np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=f32), np.zeros(nf),
-            np.zeros((nf, MAX_CANDIDATES), dtype=np.int32), np.zeros(nf, dtype=np.int64))
+            np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=f32), np.zeros(nf))
+
+
+def list_state(nf: int) -> tuple:
+    """The state that outlives a call of ``run_steps`` (the caller keeps it, and checkpoints
+    it): the Verlet list (ghost pool, its slots, the positions at the build, the candidates
+    and their counts: ``verlet.build``) and the implicit solve's last correction (du, dv).
+
+    Empty reference positions mean "build at the next step": the caller starts so, and
+    resets them when it removes particles. The list is otherwise valid across calls, whatever
+    moved the particles in between, while none has moved half the skin (``moved_beyond``).
+    """
+    return (np.empty((0, GHOST_COLS)), np.empty(0, dtype=np.int64), np.empty(0), np.empty(0),
+            np.zeros((nf, MAX_CANDIDATES), dtype=np.int32), np.zeros(nf, dtype=np.int64),
+            np.zeros(nf), np.zeros(nf))
 
 
 @njit(cache=True)
@@ -282,7 +297,7 @@ def viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v, du, dv):
 
 @njit(cache=True, parallel=True)
 def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
-              cnt, acc, t_stop, t_cut, max_steps, work, win, wbuf, scheme):
+              cnt, acc, t_stop, t_cut, max_steps, work, lists, win, wbuf, scheme):
     """Advance until the first step that ends at or after ``t_stop`` (probes then read the state
     at that step's time), ``max_steps`` steps, an outflow crossing, a non-finite state or a
     full window buffer; the step that would pass ``t_cut`` (the end of the run) is shortened
@@ -292,7 +307,10 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
     in the time-step-limit index).
 
-    Returns (reason, number of ghosts at the last step).
+    ``lists`` is the state of ``list_state``; the candidates and the last correction are
+    updated in place. Returns (reason, number of ghosts at the last step, the new ghost pool,
+    its slots and the reference positions): the caller passes them, with the rest of
+    ``lists``, to the next call.
     """
     literally(scheme)
     nf = x.shape[0]
@@ -300,21 +318,14 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     implicit = (scheme & IMPLICIT) != 0
     count, nbr, pdx, pdy, pf = work[:5]
     dudt, dvdt = work[8], work[9]
-    cand, ncand = work[13], work[14]
+    pool, slot, x_ref, y_ref, cand, ncand, du_last, dv_last = lists
     skin = prm[SKIN] * prm[H]
-    # the Verlet list lives for one call (built at its first step): the caller may remove
-    # particles between calls
-    pool = np.empty((0, GHOST_COLS))
-    slot = np.empty(0, dtype=np.int64)
-    x_ref, y_ref = np.empty(0), np.empty(0)
-    # the start of the implicit solve, kept for one call like the list (same reason)
-    du_last, dv_last = np.zeros(nf if implicit else 0), np.zeros(nf if implicit else 0)
     for _step in range(max_steps):
         # a full window buffer is drained by the caller before the neighbourhood is built
         sample = (scheme & WINDOW) != 0 and acc[T] >= win[W_NEXT] - 1e-9
         if sample and win[W_COUNT] >= wbuf.shape[0]:
-            return WINDOW_FULL, ng_last
-        if _step == 0 or moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
+            return WINDOW_FULL, ng_last, pool, slot, x_ref, y_ref
+        if x_ref.shape[0] != nf or moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
             pool, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments, concave, convex,
                                  cand, ncand)
             if most_c > cand.shape[1]:
@@ -345,7 +356,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             accel2 = max(accel2, dudt[i] * dudt[i] + dvdt[i] * dvdt[i])
             rho_min = min(rho_min, rho[i])
         if not (math.isfinite(speed2) and math.isfinite(accel2)):
-            return NOT_FINITE, ng_last
+            return NOT_FINITE, ng_last, pool, slot, x_ref, y_ref
         dt, lim = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm, scheme)
         last = False
         if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
@@ -384,7 +395,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
                 if x[i] > prm[LENGTH]:
                     crossed = True
         if crossed:
-            return OUTFLOW_CROSSED, ng_last
+            return OUTFLOW_CROSSED, ng_last, pool, slot, x_ref, y_ref
         if last or acc[T] >= t_stop:
-            return DONE, ng_last
-    return DONE, ng_last
+            return DONE, ng_last, pool, slot, x_ref, y_ref
+    return DONE, ng_last, pool, slot, x_ref, y_ref

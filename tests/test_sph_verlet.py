@@ -66,7 +66,7 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
     prm, h = s.prm, s.h
     skin = prm[st.SKIN] * h
     work_list, work_cells = st.work_arrays(len(x)), st.work_arrays(len(x))
-    cand, ncand = work_list[13], work_list[14]
+    cand, ncand = st.list_state(len(x))[4:6]
     pool, most = verlet.build(x, y, h, skin, prm[st.PERIOD], segments, concave, convex, cand,
                               ncand)
     assert most <= cand.shape[1]
