@@ -374,8 +374,11 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
                 ax += sxx * wx
                 ay += syy * wy
             if laplacian:
-                musum = mu[a] + mu[b]
-                mab = 4.0 * mu[a] * mu[b] / musum if musum > 0.0 else 0.0
+                if scheme & VARIABLE_MU:
+                    musum = mu[a] + mu[b]
+                    mab = 4.0 * mu[a] * mu[b] / musum if musum > 0.0 else 0.0
+                else:  # one viscosity for all: 4 mu mu / (2 mu), without its division
+                    mab = 2.0 * mu[a]
                 lv = kab * mab * f * r2 / (r2 + eta2)
                 ax += lv * (ua - u[b])
                 ay += lv * (va - v[b])
