@@ -134,15 +134,18 @@ def solve(u_star, v_star, col, coef, diag, u, v, tol, max_iter, du, dv):
     """Solve the viscous system for (u, v) from (u*, v*); the tolerance is relative to the
     largest speed. Returns the iterations (both components together).
 
-    CG starts from u* plus ``(du, dv)``, the correction u - u* of the last step (zeros for
-    the first), which then holds this step's: the viscous correction changes little from one
-    step to the next, so the start is closer than u* alone.
+    CG starts from u* plus the correction u - u* extrapolated from the last two steps',
+    2 du[0] - du[1] (rows of ``du``, ``dv``: the last step's, the one before; zeros at the
+    start), which are then shifted to hold this step's: the correction varies smoothly from
+    one step to the next, so the start is closer than u* alone or u* + du[0].
     """
     scale = 1e-12
     for a in range(u_star.shape[0]):
-        u[a], v[a] = u_star[a] + du[a], v_star[a] + dv[a]
+        u[a] = u_star[a] + 2.0 * du[0, a] - du[1, a]
+        v[a] = v_star[a] + 2.0 * dv[0, a] - dv[1, a]
         scale = max(scale, abs(u_star[a]), abs(v_star[a]))
     its = _pcg2(col, coef, diag, u_star, v_star, u, v, tol * scale, max_iter)
     for a in prange(u_star.shape[0]):
-        du[a], dv[a] = u[a] - u_star[a], v[a] - v_star[a]
+        du[1, a], dv[1, a] = du[0, a], dv[0, a]
+        du[0, a], dv[0, a] = u[a] - u_star[a], v[a] - v_star[a]
     return its

@@ -201,7 +201,7 @@ class Solver:
         for name in ("x", "y", "u", "v", "rho", "m", "rho_acc"):
             setattr(self, name, getattr(self, name)[keep])
         pool, slot, _, _, cand, ncand, du, dv = self.lists  # the list is rebuilt at next step
-        self.lists = (pool, slot, np.empty(0), np.empty(0), cand, ncand, du[keep], dv[keep])
+        self.lists = (pool, slot, np.empty(0), np.empty(0), cand, ncand, du[:, keep], dv[:, keep])
 
     # ------------------------------------------------------------------ the run
     def run(self, progress: Callable[[float, float, int, float, str], None] | None = None,

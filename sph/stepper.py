@@ -103,7 +103,7 @@ def list_state(nf: int) -> tuple:
     """
     return (np.empty((0, GHOST_COLS)), np.empty(0, dtype=np.int64), np.empty(0), np.empty(0),
             np.zeros((nf, MAX_CANDIDATES), dtype=np.int32), np.zeros(nf, dtype=np.int64),
-            np.zeros(nf), np.zeros(nf))
+            np.zeros((2, nf)), np.zeros((2, nf)))
 
 
 @njit(cache=True)
