@@ -24,9 +24,10 @@ the end of the step that reaches their time, so no step is shortened for them.
 The scene's switch word ``scheme`` (``sph.scheme``) is made a numba literal, so each scene
 runs a variant compiled for the terms it has. Work arrays (pair list, per-particle rates,
 the implicit system) are allocated once by the caller (``work_arrays``) and reused by every
-step; the Verlet list and the implicit solve's start outlive a call (``list_state``): a
-list rebuilt at every call cost, at 160k particles and 3 steps a call, more than the steps'
-own filtering. With the WINDOW switch, the obstacle-window probe is sampled inside the loop at its
+step; the Verlet list and the implicit solve's start outlive a call (``list_state``): one
+rebuilt at every call cost a run sampled every few steps more than its pair filtering
+(slope20_h5 at 160k particles, explicit, 2 threads, calls of 3 steps: 624-682 ns per
+particle-step, 452-476 with the list kept). With the WINDOW switch, the obstacle-window probe is sampled inside the loop at its
 interval (it is due every two or three steps) into a buffer that the caller drains.
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
