@@ -207,7 +207,10 @@ def bench_solution(plan: Plan, work: Path) -> dict[str, Any]:
         out["sph"] = None
         return out
     over = {"sph.viscous_scheme": "implicit", "run.snapshot_interval": 0.0}
-    warm_up(plan, "slope20_h5", over)
+    # a short run of the case itself: its probes make a variant the step-only warm-up lacks
+    r = sph_child({"mode": "run", "case": "slope20_h5", "threads": 1,
+                   "overrides": {**over, "run.t_end": 0.01}, "out": str(work / "warm_solution")})
+    say(plan, "warm-up slope20_h5 run: " + ("ok" if r["ok"] else f"FAILED: {r['error']}"))
     spec = {"mode": "run", "case": "slope20_h5", "threads": max(plan.threads),
             "overrides": over, "out": str(work / "solution_slope20_h5")}
     r = sph_child(spec, timeout=4 * 3600)

@@ -155,8 +155,11 @@ def solution_section(res: dict[str, Any] | None) -> list[str]:
         out.append(f"- SPH: failed: {sph['error']}")
     else:
         err = ", ".join(f"{k} {_f(v)}" for k, v in sph.get("errors", {}).items())
+        load = sph.get("kernel_load_s")
+        load = "" if load is None else (f" (stepping and probes; loading or compiling the "
+                                        f"kernels took {load:.1f} s more)")
         out.append(f"- SPH, dx = 6 mm, implicit viscosity, {sph['threads']} threads: "
-                   f"{sph['wall_time_s']:.0f} s wall, {sph['steps']} steps, binding limit "
+                   f"{sph['wall_time_s']:.0f} s wall{load}, {sph['steps']} steps, binding limit "
                    f"{sph['binding_limit']}, peak RSS {sph['rss_mb']:.0f} MB; against the VOF "
                    f"reference: {err}.")
     v = res["vof"]

@@ -112,7 +112,7 @@ def measure_run(spec: dict[str, Any]) -> dict[str, Any]:
     keep = ("dx", "h", "fluid_particles_initial", "ghost_particles_last", "steps", "t_end",
             "wall_time_s", "particle_steps_per_s", "fluid_particle_steps_per_s",
             "binding_limit", "limit_steps", "viscous_scheme", "threads",
-            "viscous_solver_iterations")
+            "viscous_solver_iterations", "kernel_load_s")
     out = {k: meta.get(k) for k in keep}
     out["peak_rss_kb"] = _peak_rss_kb()
     out["cpu_s"] = cpu

@@ -1,6 +1,7 @@
 """Verlet neighbour lists (sph.verlet): the ghost pool refreshed at moved positions is the fresh
 ghost table, the pairs filtered from the list are those found in the cells, and a run with a
-skin is the run with the list rebuilt at every step up to rounding."""
+skin is the run with the list rebuilt at every step up to rounding, however it is cut into
+calls."""
 from __future__ import annotations
 
 import numpy as np
@@ -118,6 +119,26 @@ def test_skin_changes_only_rounding(name, over, tol):
         scale = np.abs(va).max()
         assert np.abs(va - vb).max() <= tol * scale, q
     np.testing.assert_allclose(a.rho, b.rho, rtol=tol)
+
+
+def test_how_a_run_is_cut_into_calls_changes_no_bit():
+    """The Verlet list and the implicit solve's start outlive a call of the step loop: 40 steps
+    in 20 calls build the list at the same steps as in one call, and end on the same state.
+    Particles removed between calls (as at the outflow) make the next step build again."""
+    over = {"sph.dx": 0.01, "run.t_end": 0.5}
+    one, many = _solver("slope20_h5", over), _solver("slope20_h5", over)
+    one.advance_to(1.0, 40)
+    for _ in range(20):
+        many.advance_to(1.0, 2)
+    assert one.steps == many.steps == 40
+    assert one.cnt[st.REBUILDS] == many.cnt[st.REBUILDS] < 20
+    assert one.cnt[st.ITERS] == many.cnt[st.ITERS] > 0
+    for q in ("x", "y", "u", "v", "rho"):
+        np.testing.assert_array_equal(getattr(one, q), getattr(many, q))
+    built = many.cnt[st.REBUILDS]
+    many._remove(np.arange(len(many.x)) == 0)
+    many.advance_to(1.0, 1)
+    assert many.cnt[st.REBUILDS] == built + 1
 
 
 @pytest.mark.parametrize("skin", [-0.1, 1.5])
