@@ -23,6 +23,19 @@ from .scene import Scene
 CHUNK = 2000  # steps per compiled call between progress checks
 
 
+def _call(kernel: Callable, *args):
+    """Call a compiled kernel. A Python signal handler that raises (SIGTERM made a
+    KeyboardInterrupt by ``compare``, or Ctrl-C) can run while the kernel's returned arrays are
+    boxed, after its steps are done: CPython then raises a SystemError caused by the
+    interrupt. It is the interrupt that the caller handles, so it is raised as such."""
+    try:
+        return kernel(*args)
+    except SystemError as e:
+        if isinstance(e.__cause__, KeyboardInterrupt):
+            raise e.__cause__ from None
+        raise
+
+
 class SimulationError(RuntimeError):
     """The run became unphysical (NaN, a particle lost); the message names step and time."""
 
@@ -162,7 +175,7 @@ class Solver:
         """The current state with ghosts and cells, for probes (applies the pending density
         update, which the next step then skips)."""
         self.load_kernels()
-        out = self.kernels[1](*self._state_args())
+        out = _call(self.kernels[1], *self._state_args())
         X, Y, U, V, R, P, M, grid, start, order = out[:10]
         self.mu = out[10][: len(self.x)].copy() if len(out[10]) else np.zeros(len(self.x))
         return State(self.t, len(self.x), X, Y, U, V, R, P, M, self.h, self.scene.numerics.dx,
@@ -173,8 +186,12 @@ class Solver:
         self.load_kernels()
         while self.t < t_stop and max_steps > 0:
             before = self.steps
-            reason, ng, *rebuilt = self.kernels[0](*self._step_args(t_stop, max_steps),
-                                                   self.scheme)
+            try:
+                reason, ng, *rebuilt = _call(self.kernels[0],
+                                             *self._step_args(t_stop, max_steps), self.scheme)
+            except KeyboardInterrupt:
+                self._forget_list()  # a list the call built may be lost with its results
+                raise
             self.lists = (*rebuilt, *self.lists[4:])
             self._drain_window()
             max_steps -= self.steps - before
@@ -200,8 +217,14 @@ class Solver:
         keep = ~gone
         for name in ("x", "y", "u", "v", "rho", "m", "rho_acc"):
             setattr(self, name, getattr(self, name)[keep])
-        pool, slot, _, _, cand, ncand, du, dv = self.lists  # the list is rebuilt at next step
-        self.lists = (pool, slot, np.empty(0), np.empty(0), cand, ncand, du[:, keep], dv[:, keep])
+        self._forget_list()
+        du, dv = self.lists[6:]
+        self.lists = (*self.lists[:6], du[:, keep], dv[:, keep])
+
+    def _forget_list(self) -> None:
+        """Make the next step build the Verlet list (empty reference positions)."""
+        pool, slot, _, _, cand, ncand, du, dv = self.lists
+        self.lists = (pool, slot, np.empty(0), np.empty(0), cand, ncand, du, dv)
 
     # ------------------------------------------------------------------ the run
     def run(self, progress: Callable[[float, float, int, float, str], None] | None = None,

@@ -27,8 +27,9 @@ the implicit system) are allocated once by the caller (``work_arrays``) and reus
 step; the Verlet list and the implicit solve's start outlive a call (``list_state``): one
 rebuilt at every call cost a run sampled every few steps more than its pair filtering
 (slope20_h5 at 160k particles, explicit, 2 threads, calls of 3 steps: 624-682 ns per
-particle-step, 452-476 with the list kept). With the WINDOW switch, the obstacle-window probe is sampled inside the loop at its
-interval (it is due every two or three steps) into a buffer that the caller drains.
+particle-step, 452-476 with the list kept). With the WINDOW switch, the obstacle-window probe
+is sampled inside the loop at its interval (it is due every two or three steps) into a buffer
+that the caller drains.
 
 Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_factor,
 viscous_factor, length, height, period, smoothing_interval, density diffusion delta,

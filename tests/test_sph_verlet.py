@@ -141,6 +141,31 @@ def test_how_a_run_is_cut_into_calls_changes_no_bit():
     assert many.cnt[st.REBUILDS] == built + 1
 
 
+def test_an_interrupt_while_results_are_boxed_is_an_interrupt_and_drops_the_list():
+    """A signal handler that raises while the step loop's returned arrays are boxed reaches
+    Python as a SystemError caused by the interrupt (seen under SIGTERM in test_kill.py): the
+    solver raises the interrupt, and builds its list afresh at the next step, since the one the
+    call built went with its results."""
+    s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.05})
+    s.advance_to(1.0, 3)
+    assert len(s.lists[2]) == len(s.x)  # a list to keep
+
+    def boxed_while_interrupted(*args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as e:
+            raise SystemError("returned a result with an exception set") from e
+
+    s.kernels = (boxed_while_interrupted, *s.kernels[1:])
+    with pytest.raises(KeyboardInterrupt):
+        s.advance_to(1.0, 3)
+    assert len(s.lists[2]) == 0
+    s.kernels = None
+    built = s.cnt[st.REBUILDS]
+    s.advance_to(1.0, 1)
+    assert s.cnt[st.REBUILDS] == built + 1
+
+
 @pytest.mark.parametrize("skin", [-0.1, 1.5])
 def test_skin_out_of_range(skin):
     with pytest.raises(CaseError, match="neighbour_skin"):
