@@ -143,10 +143,15 @@ def dx_for(n_fluid: int) -> float:
     return (RESERVOIR_AREA / n_fluid) ** 0.5
 
 
-def warm_up(plan: Plan, case: str, overrides: dict[str, Any]) -> None:
-    """A short child run so that the kernels of this set of switches sit in numba's cache."""
-    spec = {"case": case, "overrides": overrides, "threads": 1, "warm_steps": 2, "steps": 1,
-            "repeats": 1}
+def warm_up(plan: Plan, case: str, overrides: dict[str, Any],
+            run_in: Path | None = None) -> None:
+    """A short child run so that the kernels of this set of switches sit in numba's cache:
+    a few steps, or with ``run_in`` a whole run of the case (pass a short ``run.t_end``) into
+    that folder, which also compiles the variant its probes make."""
+    spec = ({"mode": "run", "case": case, "overrides": overrides, "threads": 1,
+             "out": str(run_in)} if run_in is not None else
+            {"case": case, "overrides": overrides, "threads": 1, "warm_steps": 2, "steps": 1,
+             "repeats": 1})
     r = sph_child(spec)
     say(plan, f"warm-up {case} {overrides}: {r['wall_s']:.1f} s"
         + ("" if r["ok"] else f" FAILED {r['error']}"))
@@ -208,9 +213,7 @@ def bench_solution(plan: Plan, work: Path) -> dict[str, Any]:
         return out
     over = {"sph.viscous_scheme": "implicit", "run.snapshot_interval": 0.0}
     # a short run of the case itself: its probes make a variant the step-only warm-up lacks
-    r = sph_child({"mode": "run", "case": "slope20_h5", "threads": 1,
-                   "overrides": {**over, "run.t_end": 0.01}, "out": str(work / "warm_solution")})
-    say(plan, "warm-up slope20_h5 run: " + ("ok" if r["ok"] else f"FAILED: {r['error']}"))
+    warm_up(plan, "slope20_h5", {**over, "run.t_end": 0.01}, run_in=work / "warm_solution")
     spec = {"mode": "run", "case": "slope20_h5", "threads": max(plan.threads),
             "overrides": over, "out": str(work / "solution_slope20_h5")}
     r = sph_child(spec, timeout=4 * 3600)

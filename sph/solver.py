@@ -244,7 +244,6 @@ class Solver:
             self.next_snap = 0.0 if snapshot_interval > 0 else math.inf
             self.mass0 = float(self.m.sum())
             self.wall_before = 0.0
-            self.kernel_load_s = 0.0
         self.kernel_load_s = getattr(self, "kernel_load_s", 0.0) + self.load_kernels()
         t0 = time.perf_counter()
         last_report = last_checkpoint = t0

@@ -97,7 +97,8 @@ def work_arrays(nf: int) -> tuple:
 def list_state(nf: int) -> tuple:
     """The state that outlives a call of ``run_steps`` (the caller keeps it, and checkpoints
     it): the Verlet list (ghost pool, its slots, the positions at the build, the candidates
-    and their counts: ``verlet.build``) and the implicit solve's last correction (du, dv).
+    and their counts: ``verlet.build``) and the implicit solve's last two corrections (du, dv,
+    rows: the last step's, the one before).
 
     Empty reference positions mean "build at the next step": the caller starts so, and
     resets them when it removes particles. The list is otherwise valid across calls, whatever
@@ -288,8 +289,9 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
 
 @njit(cache=True, parallel=True, inline="always")
 def viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v, du, dv):
-    """Backward-Euler viscous correction of (u, v) in place, from the last step's correction
-    ``(du, dv)`` (updated; see ``implicit.solve``); returns the solver iterations."""
+    """Backward-Euler viscous correction of (u, v) in place, started from the last two
+    steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``); returns the solver
+    iterations."""
     count, nbr, pdx, pdy, pf = work[:5]
     col, cf, diag = work[10:13]
     viscous_system(nf, R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pdx, pdy, pf, col, cf, diag)
@@ -309,7 +311,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
     in the time-step-limit index).
 
-    ``lists`` is the state of ``list_state``; the candidates and the last correction are
+    ``lists`` is the state of ``list_state``; the candidates and the last corrections are
     updated in place. Returns (reason, number of ghosts at the last step, the new ghost pool,
     its slots and the reference positions): the caller passes them, with the rest of
     ``lists``, to the next call.
