@@ -34,7 +34,7 @@ through a thin obstacle uses it in place of the ghost's position.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 GHOST_COLS = 11  # x, y, parent, R00, R01, R11, sign, anchor_x, anchor_y, kind, element
@@ -44,7 +44,7 @@ SEGMENT, CONCAVE, CONVEX = 0, 1, 2  # kinds of wall element (column 9; column 10
 @njit(cache=True, inline="always")
 def image(xa, ya, a, kind, j, segments, concave, convex, support, margin, out, k, fill):
     """Whether particle a at (xa, ya) has an image across wall element j of ``kind``, and its
-    row k of ``out`` if ``fill`` (see ``count_and_fill_ghosts``).
+    row k of ``out`` if ``fill`` (see ``ghost_table``).
 
     ``margin`` > 0 widens every bound by that much: the pool of ``ghost_table`` then holds
     each image that can appear while its parent moves less than ``margin``.
@@ -96,62 +96,74 @@ def image(xa, ya, a, kind, j, segments, concave, convex, support, margin, out, k
     return True
 
 
-@njit(cache=True)
-def count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, out, fill,
-                          margin=0.0):
-    """Count the ghosts of the first ``nf`` particles, and write them into ``out`` if ``fill``.
-
-    ``out`` columns: x, y, parent, R00, R01, R11, sign, anchor_x, anchor_y (R symmetric),
-    kind and row of the wall element. Rows come by parent, then segments, concave corners,
-    convex corners. Returns the count.
-    """
-    k = 0
+@njit(cache=True, inline="always")
+def images_of(a, x, y, segments, concave, convex, support, margin, out, k, fill):
+    """The images of particle a, written from row k of ``out`` if ``fill``, in the order
+    segments, concave corners, convex corners; returns their count."""
+    n = 0
     sizes = (segments.shape[0], concave.shape[0], convex.shape[0])
-    for a in range(nf):
-        xa, ya = x[a], y[a]
-        for kind in range(3):
-            for j in range(sizes[kind]):
-                if image(xa, ya, a, kind, j, segments, concave, convex, support, margin, out,
-                         k, fill):
-                    k += 1
-    return k
+    for kind in range(3):
+        for j in range(sizes[kind]):
+            if image(x[a], y[a], a, kind, j, segments, concave, convex, support, margin, out,
+                     k + n, fill):
+                n += 1
+    return n
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def ghost_table(x, y, nf, segments, concave, convex, support, margin):
-    """The ghost table of the first ``nf`` particles (``count_and_fill_ghosts``); with
-    ``margin`` > 0, the pool of every image that can exist while no particle moves more than
-    ``margin`` from (x, y)."""
-    ng = count_and_fill_ghosts(x, y, nf, segments, concave, convex, support,
-                               np.empty((0, GHOST_COLS)), False, margin)
-    pool = np.empty((ng, GHOST_COLS))
-    count_and_fill_ghosts(x, y, nf, segments, concave, convex, support, pool, True, margin)
-    return pool
+    """The ghost table of the first ``nf`` particles; with ``margin`` > 0, the pool of every
+    image that can exist while no particle moves more than ``margin`` from (x, y).
+
+    Columns: x, y, parent, R00, R01, R11, sign, anchor_x, anchor_y (R symmetric), kind and
+    row of the wall element. Rows come by parent, then segments, concave corners, convex
+    corners. The images are counted per particle, then written from each particle's offset
+    (both loops parallel: serial, the pool was half of a Verlet build, about 1 ms of 2 on
+    slope20_h5 at dx = 6 mm).
+    """
+    first = np.zeros(nf + 1, dtype=np.int64)
+    none = np.empty((0, GHOST_COLS))
+    for a in prange(nf):
+        first[a + 1] = images_of(a, x, y, segments, concave, convex, support, margin, none, 0,
+                                 False)
+    for a in range(nf):
+        first[a + 1] += first[a]
+    table = np.empty((first[nf], GHOST_COLS))
+    for a in prange(nf):
+        images_of(a, x, y, segments, concave, convex, support, margin, table, first[a], True)
+    return table
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def refresh_ghosts(pool, x, y, segments, concave, convex, support, slot):
     """The ghost table of the current positions, taken from ``pool``: the same rows, in the
-    same order, as ``count_and_fill_ghosts`` would make (each image's test is redone with no
-    margin), provided no parent moved more than the pool's margin. ``slot[k]`` is the row of
-    pool entry k in the table, -1 if it has no image now."""
-    out = np.empty((pool.shape[0], GHOST_COLS))
-    k = 0
-    for q in range(pool.shape[0]):
+    same order, as ``ghost_table`` would make (each image's test is redone with no margin),
+    provided no parent moved more than the pool's margin. ``slot[k]`` is the row of pool
+    entry k in the table, -1 if it has no image now."""
+    n = pool.shape[0]
+    every = np.empty((n, GHOST_COLS))
+    for q in prange(n):
         a = int(pool[q, 2])
-        if image(x[a], y[a], a, int(pool[q, 9]), int(pool[q, 10]), segments, concave, convex,
-                 support, 0.0, out, k, True):
+        slot[q] = image(x[a], y[a], a, int(pool[q, 9]), int(pool[q, 10]), segments, concave,
+                        convex, support, 0.0, every, q, True)
+    k = 0
+    for q in range(n):
+        if slot[q]:
             slot[q] = k
             k += 1
         else:
             slot[q] = -1
-    return out[:k].copy()
+    out = np.empty((k, GHOST_COLS))
+    for q in prange(n):
+        if slot[q] >= 0:
+            for c in range(GHOST_COLS):
+                out[slot[q], c] = every[q, c]
+    return out
 
 
 def make_ghosts(x: np.ndarray, y: np.ndarray, nf: int, walls: dict[str, np.ndarray],
                 support: float) -> np.ndarray:
-    """Ghost table (ng, GHOST_COLS) of the first ``nf`` particles; see
-    ``count_and_fill_ghosts``."""
+    """Ghost table (ng, GHOST_COLS) of the first ``nf`` particles; see ``ghost_table``."""
     return ghost_table(x, y, nf, walls["segments"], walls["concave"], walls["convex"], support,
                       0.0)
 
