@@ -206,7 +206,7 @@ def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex,
     return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, parallel=True, inline="always")
 def clamp(x, y, u, v, prm, flg, rects, scheme):
     """Push particles that crossed a wall or entered an obstacle back out; returns the count
     and how many of them were deeper than ``CONTACT`` h inside.
@@ -219,7 +219,7 @@ def clamp(x, y, u, v, prm, flg, rects, scheme):
     length, height = prm[LENGTH], prm[HEIGHT]
     n = 0
     deep = 0
-    for i in range(x.shape[0]):
+    for i in prange(x.shape[0]):
         moved = False
         depth = 0.0
         if y[i] < 0.0:
