@@ -44,10 +44,13 @@ from .scheme import DIFFUSION, IMPLICIT, OBSTACLES, STRESS, VARIABLE_MU, VISCOUS
 
 
 @njit(cache=True, inline="always")
-def crosses_rect(ax, ay, bx, by, r):
-    """True if the open segment a-b passes through the interior of rectangle r (Liang-Barsky)."""
+def crosses_rect(ax, ay, bx, by, rects, k):
+    """True if the open segment a-b passes through the interior of rectangle ``rects[k]``
+    (Liang-Barsky). The row is read element by element: a row view, ``rects[k]``, costs a
+    reference count taken and dropped, two calls, per pair and rectangle."""
     eps = 1e-9
-    x0, y0, x1, y1 = r[0] + eps, r[1] + eps, r[2] - eps, r[3] - eps
+    x0, y0 = rects[k, 0] + eps, rects[k, 1] + eps
+    x1, y1 = rects[k, 2] - eps, rects[k, 3] - eps
     dx, dy = bx - ax, by - ay
     t0, t1 = 0.0, 1.0
     for k in range(4):
@@ -92,11 +95,32 @@ def blocked(a, b, near, anchor, rects):
         return False
     ax, ay, bx, by = anchor[a, 0], anchor[a, 1], anchor[b, 0], anchor[b, 1]
     for k in range(rects.shape[0]):
-        r = rects[k]
-        if (min(ax, bx) <= r[0] + 1e-9 and max(ax, bx) >= r[2] - 1e-9
-                and crosses_rect(ax, ay, bx, by, r)):
+        if (min(ax, bx) <= rects[k, 0] + 1e-9 and max(ax, bx) >= rects[k, 2] - 1e-9
+                and crosses_rect(ax, ay, bx, by, rects, k)):
             return True
     return False
+
+
+@njit(cache=True, inline="always")
+def drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy):
+    """Remove from a's first k pairs those ``blocked`` by an obstacle, keeping the order;
+    returns the new count (a row past ``nbr.shape[1]`` has overflowed: left for the caller).
+
+    A pass of its own over the kept pairs of a particle near an obstacle: inside the filter's
+    candidate loop, the obstacle test kept a dozen registers busy and made the loop spill to
+    the stack for every candidate (slope20_h5, dx = 6 mm, t = 3 s, 2 threads).
+    """
+    if near[a] == 0 or k > nbr.shape[1]:
+        return k
+    kept = 0
+    for j in range(k):
+        b = nbr[a, j]
+        if not blocked(a, b, near, anchor, rects):
+            nbr[a, kept] = b
+            pdx[a, kept] = pdx[a, j]
+            pdy[a, kept] = pdy[a, j]
+            kept += 1
+    return kept
 
 
 @njit(cache=True)
@@ -251,6 +275,18 @@ def volumes(m, rho, wanted):
     return out
 
 
+@njit(cache=True, inline="always")
+def gradient_needed(scheme):
+    """Whether pass 1 computes the velocity gradient: a variable viscosity or the stress form.
+
+    A flag derived from ``scheme`` is computed inside the parallel loop that tests it: numba
+    passes a value computed before a ``prange`` to the loop's body as a runtime argument, so
+    its tests stayed in the pair loop (and their dead branches kept registers busy), where
+    ``scheme`` itself arrives as a constant (slope20_h5, dx = 6 mm, 2 threads).
+    """
+    return (scheme & VISCOUS) != 0 and (scheme & (STRESS | VARIABLE_MU)) != 0
+
+
 @njit(cache=True, parallel=True, inline="always")
 def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy, pf,
                             delta_ch, eta2, drho, grad, mu, txx, txy, tyy, scheme):
@@ -265,9 +301,9 @@ def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy
     The gradient is computed only when the viscosity varies or the stress form needs it; a
     Newtonian fluid's viscosity is K. Returns the largest viscosity found.
     """
-    need_grad = (scheme & VISCOUS) and (scheme & (STRESS | VARIABLE_MU))
-    vol = volumes(m, rho, (scheme & DIFFUSION) != 0 or need_grad != 0)
+    vol = volumes(m, rho, (scheme & DIFFUSION) != 0 or gradient_needed(scheme))
     for a in prange(nf):
+        need_grad = gradient_needed(scheme)  # in the loop: see ``gradient_needed``
         ua, va, rhoa = u[a], v[a], rho[a]
         dr = 0.0
         diff = 0.0
@@ -276,7 +312,7 @@ def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy
         g10 = 0.0
         g11 = 0.0
         for k in range(count[a]):
-            b = nbr[a, k]
+            b = np.uint32(nbr[a, k])  # unsigned: no negative-index wraparound per gather
             ex, ey, f = np.float64(pdx[a, k]), np.float64(pdy[a, k]), np.float64(pf[a, k])
             wx, wy = f * ex, f * ey
             dr += m[b] * ((ua - us[b]) * wx + (va - vs[b]) * wy)
@@ -333,11 +369,12 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
     artificial viscosity and the wall clip (see ``continuity_and_gradient``); ``u, v`` the
     viscous term.
     """
-    stress = (scheme & VISCOUS) and (scheme & STRESS)
-    laplacian = (scheme & VISCOUS) and not (scheme & (STRESS | IMPLICIT))
     inv_rho = reciprocals(rho)
     visc = -alpha * c_sound * h
     for a in prange(nf):
+        # in the loop, not before it: see ``gradient_needed``
+        stress = (scheme & VISCOUS) != 0 and (scheme & STRESS) != 0
+        laplacian = (scheme & VISCOUS) != 0 and (scheme & (STRESS | IMPLICIT)) == 0
         ua, va, ra, ira = u[a], v[a], rho[a], inv_rho[a]
         pa = p[a]
         sxa, sya, sxya = -pa, -pa, 0.0
@@ -348,7 +385,7 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
         ax = 0.0
         ay = 0.0
         for k in range(count[a]):
-            b = nbr[a, k]
+            b = np.uint32(nbr[a, k])  # unsigned: see ``continuity_and_gradient``
             dx, dy, f = np.float64(pdx[a, k]), np.float64(pdy[a, k]), np.float64(pf[a, k])
             wx, wy = f * dx, f * dy
             rb = rho[b]
@@ -356,7 +393,7 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
             kab = mb * ira * inv_rho[b]
             vr = (ua - us[b]) * dx + (va - vs[b]) * dy
             pb = p[b]
-            if b >= nf and vr < 0.0 and pa + pb < 0.0:
+            if b >= np.uint32(nf) and vr < 0.0 and pa + pb < 0.0:
                 pb = -pa  # a wall does not pull a particle that moves into it
             r2 = dx * dx + dy * dy
             # computed for every pair and zero for those that separate: whether a pair

@@ -31,16 +31,17 @@ def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pdx, pdy, pf, c
         k = 0
         for q in range(count[a]):
             b = nbr[a, q]
+            ub = np.uint32(b)  # unsigned: no negative-index wraparound per gather
             ex, ey = np.float64(pdx[a, q]), np.float64(pdy[a, q])
             r2 = ex * ex + ey * ey
             # one division per pair: mu_ab = 4 mu_a mu_b / (mu_a + mu_b) folded in
-            w = (-dt * m[b] * 4.0 * mu[a] * mu[b] * np.float64(pf[a, q]) * r2
-                 / ((mu[a] + mu[b]) * ra * rho[b] * (r2 + eta2)))
+            w = (-dt * m[ub] * 4.0 * mu[a] * mu[ub] * np.float64(pf[a, q]) * r2
+                 / ((mu[a] + mu[ub]) * ra * rho[ub] * (r2 + eta2)))
             d += w
             j, s = b, 1.0
             if b >= nf:
                 j, s = int(ghosts[b - nf, 2]), ghosts[b - nf, 6]
-            if j == a:
+            if j == np.int64(a):  # the prange index is unsigned: mixed, they compare as floats
                 d -= w * s
             else:
                 col[a, k] = j
@@ -66,8 +67,9 @@ def _apply2(col, coef, diag, xu, xv, ou, ov):
             if j < 0:
                 break
             cw = coef[a, k]
-            su -= cw * xu[j]
-            sv -= cw * xv[j]
+            uj = np.uint32(j)  # j >= 0 here; unsigned: no wraparound per gather
+            su -= cw * xu[uj]
+            sv -= cw * xv[uj]
         ou[a], ov[a] = su, sv
         dot_u += xu[a] * su
         dot_v += xv[a] * sv

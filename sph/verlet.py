@@ -20,10 +20,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import keep_pair, largest, obstacle_anchors, pair_list, pair_weights
+from .forces import drop_blocked, keep_pair, largest, obstacle_anchors, pair_list, pair_weights
 from .ghosts import ghost_table, refresh_ghosts, with_ghosts
 from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
+from .scheme import OBSTACLES
 
 MAX_CANDIDATES = 96  # within 2.6 h: 31 on the initial lattice at h = 1.2 dx, ~45 compressed
 
@@ -66,8 +67,9 @@ def moved_beyond(x, y, x_ref, y_ref, limit, period):
 def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr, pdx, pdy,
                 pf, count, scheme):
     """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
-    through an obstacle, pool ghosts mapped to their row of this step's table (``slot``,
-    -1 if the image is gone). Returns the largest neighbour count."""
+    through an obstacle (tested once the row is found: ``drop_blocked``), pool ghosts mapped
+    to their row of this step's table (``slot``, -1 if the image is gone). Returns the
+    largest neighbour count."""
     support2 = 4.0 * h * h
     inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
     for a in prange(nf):
@@ -80,11 +82,14 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
                 g = slot[b - nf]
                 seen = g >= 0
                 b = nf + g if seen else 0  # a gone image reads particle 0, dropped
-            dx = min_image(xa - x[b], period)
-            dy = ya - y[b]
+            ub = np.uint32(b)  # unsigned: no negative-index wraparound per gather
+            dx = min_image(xa - x[ub], period)
+            dy = ya - y[ub]
             r2 = dx * dx + dy * dy
-            k = keep_pair(a, b, dx, dy, seen & (r2 < support2) & (r2 > 0.0), k, near, anchor,
-                          rects, nbr, pdx, pdy, True, scheme)
+            k = keep_pair(a, ub, dx, dy, seen & (r2 < support2) & (r2 > 0.0), k, near, anchor,
+                          rects, nbr, pdx, pdy, True, scheme & ~OBSTACLES)
+        if scheme & OBSTACLES:
+            k = drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy)
         pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)
