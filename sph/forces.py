@@ -44,13 +44,13 @@ from .scheme import DIFFUSION, IMPLICIT, OBSTACLES, STRESS, VARIABLE_MU, VISCOUS
 
 
 @njit(cache=True, inline="always")
-def crosses_rect(ax, ay, bx, by, rects, k):
-    """True if the open segment a-b passes through the interior of rectangle ``rects[k]``
-    (Liang-Barsky). The row is read element by element: a row view, ``rects[k]``, costs a
+def crosses_rect(ax, ay, bx, by, rects, i):
+    """True if the open segment a-b passes through the interior of rectangle ``rects[i]``
+    (Liang-Barsky). The row is read element by element: a row view, ``rects[i]``, costs a
     reference count taken and dropped, two calls, per pair and rectangle."""
     eps = 1e-9
-    x0, y0 = rects[k, 0] + eps, rects[k, 1] + eps
-    x1, y1 = rects[k, 2] - eps, rects[k, 3] - eps
+    x0, y0 = rects[i, 0] + eps, rects[i, 1] + eps
+    x1, y1 = rects[i, 2] - eps, rects[i, 3] - eps
     dx, dy = bx - ax, by - ay
     t0, t1 = 0.0, 1.0
     for k in range(4):
