@@ -106,9 +106,10 @@ def drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy):
     """Remove from a's first k pairs those ``blocked`` by an obstacle, keeping the order;
     returns the new count (a row past ``nbr.shape[1]`` has overflowed: left for the caller).
 
-    A pass of its own over the kept pairs of a particle near an obstacle: inside the filter's
-    candidate loop, the obstacle test kept a dozen registers busy and made the loop spill to
-    the stack for every candidate (slope20_h5, dx = 6 mm, t = 3 s, 2 threads).
+    A pass of its own over the kept pairs of a particle near an obstacle, for both lists
+    (``pair_list``, ``verlet.pair_filter``): inside the candidate loop, the obstacle test kept
+    a dozen registers busy and made the loop spill to the stack for every candidate
+    (slope20_h5, dx = 6 mm, t = 3 s, 2 threads).
     """
     if near[a] == 0 or k > nbr.shape[1]:
         return k
@@ -154,8 +155,7 @@ MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % c
 
 
 @njit(cache=True, inline="always")
-def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor, rects, nbr, pdx,
-          pdy, k, index_only, scheme):
+def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pdx, pdy, k, index_only):
     """Append the neighbours of a among sorted slots lo..hi-1; returns the new count."""
     for kk in range(lo, hi):
         dx = min_image(xa - xs[kk], period)
@@ -164,26 +164,23 @@ def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor, rects,
         b = order[kk]
         # a candidate may sit on a right now (a particle on its own image); a pair may not
         near_enough = (r2 < reach2) & (b != a) if index_only else (r2 < reach2) & (r2 > 0.0)
-        k = keep_pair(a, b, dx, dy, near_enough, k, near, anchor, rects, nbr, pdx, pdy,
-                      not index_only, scheme)
+        k = keep_pair(a, b, dx, dy, near_enough, k, nbr, pdx, pdy, not index_only)
     return k
 
 
 @njit(cache=True, inline="always")
-def keep_pair(a, b, dx, dy, keep, k, near, anchor, rects, nbr, pdx, pdy, geometry, scheme):
-    """Write b, at x_a - x_b = (dx, dy), at the end of a's row, which grows only if ``keep``
-    and b is not seen through an obstacle; returns the new count (past ``nbr.shape[1]``:
+def keep_pair(a, b, dx, dy, keep, k, nbr, pdx, pdy, geometry):
+    """Write b, at x_a - x_b = (dx, dy), at the end of a's row, which grows only if ``keep``;
+    returns the new count (past ``nbr.shape[1]``:
     overflow, the last slot overwritten, and the caller must stop). With ``geometry``, the
     separation is stored too; the kernel factors are filled afterwards, for the whole row
-    (``pair_weights``).
+    (``pair_weights``), and pairs seen through an obstacle are removed then (``drop_blocked``).
 
     Whether a candidate is kept is random from one to the next, so it is not a branch: the
     slot is written either way (on slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread, the Verlet
     filter went from 317 to 145 ns per particle, ghosts counted, with this and
     ``pair_weights``).
     """
-    if scheme & OBSTACLES:  # ``&``, not ``and``: a branch on ``keep`` would be mispredicted
-        keep = keep & (not blocked(a, b, near, anchor, rects))
     j = min(k, nbr.shape[1] - 1)
     nbr[a, j] = b
     if geometry:
@@ -240,9 +237,11 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
                     lo, hi = start[c], start[c + 1]
                 else:
                     lo, hi = start[row + max(ix - 1, 0)], start[row + min(ix + 1, ncx - 1) + 1]
-                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, near, anchor,
-                          rects, nbr, pdx, pdy, k, index_only, scheme)
+                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pdx, pdy, k,
+                          index_only)
         if not index_only:
+            if scheme & OBSTACLES:
+                k = drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy)
             pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)

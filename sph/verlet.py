@@ -86,8 +86,8 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
             dx = min_image(xa - x[ub], period)
             dy = ya - y[ub]
             r2 = dx * dx + dy * dy
-            k = keep_pair(a, ub, dx, dy, seen & (r2 < support2) & (r2 > 0.0), k, near, anchor,
-                          rects, nbr, pdx, pdy, True, scheme & ~OBSTACLES)
+            k = keep_pair(a, ub, dx, dy, seen & (r2 < support2) & (r2 > 0.0), k, nbr, pdx, pdy,
+                          True)
         if scheme & OBSTACLES:
             k = drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy)
         pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
