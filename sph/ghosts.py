@@ -134,18 +134,37 @@ def ghost_table(x, y, nf, segments, concave, convex, support, margin):
     return table
 
 
+# Where an image that is gone now sits: no particle comes within 2h of it, so no pair finds
+# it, and its extrapolated state, though huge, stays finite.
+ABSENT = 1.0e12
+
+
 @njit(cache=True, parallel=True)
 def refresh_ghosts(pool, x, y, segments, concave, convex, support, slot):
-    """The ghost table of the current positions, taken from ``pool``: the same rows, in the
-    same order, as ``ghost_table`` would make (each image's test is redone with no margin),
-    provided no parent moved more than the pool's margin. ``slot[k]`` is the row of pool
-    entry k in the table, -1 if it has no image now."""
+    """The ghost table of the current positions, on the rows of ``pool``: row q is pool entry
+    q's image now, redone with no margin, or, if it has none, the pool's row moved to
+    (``ABSENT``, ``ABSENT``). Provided no parent moved more than the pool's margin, the rows
+    that are live are those ``ghost_table`` would make, in the same order. ``slot[q]`` is the
+    row of entry q in that compact table, -1 if it has no image now. Returns the table and the
+    number of live images.
+
+    The table keeps the pool's rows so that a Verlet candidate's index is its row: the pair
+    filter then needs no remap, whose branch (ghost or not, random along a row near a wall)
+    was a quarter of the filter (slope20_h5, dx = 6 mm, t = 3 s, 2 threads: 350 -> 260 us
+    with the remap removed, measured alone).
+    """
     n = pool.shape[0]
-    every = np.empty((n, GHOST_COLS))
+    out = np.empty((n, GHOST_COLS))
     for q in prange(n):
         a = int(pool[q, 2])
-        slot[q] = image(x[a], y[a], a, int(pool[q, 9]), int(pool[q, 10]), segments, concave,
-                        convex, support, 0.0, every, q, True)
+        live = image(x[a], y[a], a, int(pool[q, 9]), int(pool[q, 10]), segments, concave,
+                     convex, support, 0.0, out, q, True)
+        if not live:
+            for c in range(GHOST_COLS):
+                out[q, c] = pool[q, c]
+            out[q, 0] = ABSENT
+            out[q, 1] = ABSENT
+        slot[q] = 1 if live else 0
     k = 0
     for q in range(n):
         if slot[q]:
@@ -153,12 +172,7 @@ def refresh_ghosts(pool, x, y, segments, concave, convex, support, slot):
             k += 1
         else:
             slot[q] = -1
-    out = np.empty((k, GHOST_COLS))
-    for q in prange(n):
-        if slot[q] >= 0:
-            for c in range(GHOST_COLS):
-                out[slot[q], c] = every[q, c]
-    return out
+    return out, k
 
 
 def make_ghosts(x: np.ndarray, y: np.ndarray, nf: int, walls: dict[str, np.ndarray],

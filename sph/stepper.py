@@ -338,14 +338,14 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             slot = np.empty(pool.shape[0], dtype=np.int64)
             x_ref, y_ref = x.copy(), y.copy()
             cnt[REBUILDS] += 1
-        gh, X, Y, U, V, R, P, M, most = neighbourhood_from_list(
+        gh, X, Y, U, V, R, P, M, ng_live, most = neighbourhood_from_list(
             pool, cand, ncand, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
             prm[GY], prm[RHO0], prm[P0], prm[C] * prm[C], segments, concave, convex, rects,
             nbr, pdx, pdy, pf, count, scheme)
         mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
                                                       rho_acc, prm, rheo, cnt, acc, work, scheme)
-        n_all = X.shape[0]
-        ng_last = n_all - nf
+        ng_last = ng_live  # the ghost arrays also hold the pool's gone images
+        n_all = nf + ng_live
         if scheme & WINDOW:  # the literal test keeps the probe out of the other variants
             if sample:
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], win, wbuf)

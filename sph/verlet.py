@@ -11,9 +11,11 @@ then closer than 2h + s (``moved_beyond`` tells when to build again).
 Ghosts are images, not fixed particles: the list holds a pool of every image that can appear
 while particles move less than s/2 (``ghosts.ghost_table``, each bound of the image test
 widened by s/2), and each step takes its ghost table from the pool, redoing each image's test
-at the current positions (``ghosts.refresh_ghosts``). A step therefore sees the same ghosts,
-in the same order, and the same pairs as a fresh build; only the order of the pairs within a
-particle's list, and so the rounding of its sums, differs.
+at the current positions (``ghosts.refresh_ghosts``). The step's ghost arrays keep the pool's
+rows (an image that is gone sits far away, where no pair finds it), so a candidate's index is
+its row. A step therefore sees the same ghosts and the same pairs as a fresh build; only the
+ghosts' indices and the order of the pairs within a particle's list, and so the rounding of
+its sums, differ.
 """
 from __future__ import annotations
 
@@ -64,30 +66,23 @@ def moved_beyond(x, y, x_ref, y_ref, limit, period):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr, pdx, pdy,
-                pf, count, scheme):
+def pair_filter(nf, x, y, h, period, cand, ncand, near, anchor, rects, nbr, pdx, pdy, pf,
+                count, scheme):
     """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
-    through an obstacle (tested once the row is found: ``drop_blocked``), pool ghosts mapped
-    to their row of this step's table (``slot``, -1 if the image is gone). Returns the
-    largest neighbour count."""
+    through an obstacle (tested once the row is found: ``drop_blocked``). Ghost candidates
+    index the pool's rows, which ``x, y`` hold (a gone image far away). Returns the largest
+    neighbour count."""
     support2 = 4.0 * h * h
     inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
     for a in prange(nf):
         xa, ya = x[a], y[a]
         k = 0
         for q in range(min(ncand[a], cand.shape[1])):  # past it: overflow, caller raises
-            b = cand[a, q]
-            seen = True
-            if b >= nf:
-                g = slot[b - nf]
-                seen = g >= 0
-                b = nf + g if seen else 0  # a gone image reads particle 0, dropped
-            ub = np.uint32(b)  # unsigned: no negative-index wraparound per gather
+            ub = np.uint32(cand[a, q])  # unsigned: no negative-index wraparound per gather
             dx = min_image(xa - x[ub], period)
             dy = ya - y[ub]
             r2 = dx * dx + dy * dy
-            k = keep_pair(a, ub, dx, dy, seen & (r2 < support2) & (r2 > 0.0), k, nbr, pdx, pdy,
-                          True)
+            k = keep_pair(a, ub, dx, dy, (r2 < support2) & (r2 > 0.0), k, nbr, pdx, pdy, True)
         if scheme & OBSTACLES:
             k = drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy)
         pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
@@ -99,12 +94,13 @@ def pair_filter(nf, x, y, h, period, cand, ncand, slot, near, anchor, rects, nbr
 def neighbourhood_from_list(pool, cand, ncand, slot, x, y, u, v, rho, m, h, period, gx, gy,
                             rho0, p0, c2, segments, concave, convex, rects, nbr, pdx, pdy, pf,
                             count, scheme):
-    """This step's ghosts, combined arrays (fluid first) and pair list from a Verlet list;
-    returns them with the largest neighbour count."""
+    """This step's ghosts (the pool's rows: ``ghosts.refresh_ghosts``), combined arrays
+    (fluid first) and pair list from a Verlet list; returns them with the number of live
+    ghosts and the largest neighbour count."""
     support = 2.0 * h
-    gh = refresh_ghosts(pool, x, y, segments, concave, convex, support, slot)
+    gh, live = refresh_ghosts(pool, x, y, segments, concave, convex, support, slot)
     X, Y, U, V, R, P, M = with_ghosts(x, y, u, v, rho, m, gh, gx, gy, rho0, p0, c2)
     anchor, near = obstacle_anchors(x, y, gh, rects, support, scheme)
-    most = pair_filter(x.shape[0], X, Y, h, period, cand, ncand, slot, near, anchor, rects,
-                       nbr, pdx, pdy, pf, count, scheme)
-    return gh, X, Y, U, V, R, P, M, most
+    most = pair_filter(x.shape[0], X, Y, h, period, cand, ncand, near, anchor, rects, nbr, pdx,
+                       pdy, pf, count, scheme)
+    return gh, X, Y, U, V, R, P, M, live, most

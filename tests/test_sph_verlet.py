@@ -40,13 +40,17 @@ def test_pool_refreshed_after_moves_is_the_fresh_ghost_table():
         r = margin * np.sqrt(rng.uniform(0, 1, len(x)))
         xm, ym = x + r * np.cos(ang), y + r * np.sin(ang)
         slot = np.empty(pool.shape[0], dtype=np.int64)
-        got = refresh_ghosts(pool, xm, ym, walls["segments"], walls["concave"], walls["convex"],
-                             support, slot)
+        got, n_live = refresh_ghosts(pool, xm, ym, walls["segments"], walls["concave"],
+                                     walls["convex"], support, slot)
         want = make_ghosts(xm, ym, len(xm), walls, support)
-        assert got.shape == want.shape and got.shape[0] > 100
-        np.testing.assert_array_equal(got, want)
-        live = slot[slot >= 0]
-        np.testing.assert_array_equal(live, np.arange(got.shape[0]))
+        assert got.shape[0] == pool.shape[0] and n_live == want.shape[0] > 100
+        live = slot >= 0
+        assert 0 < live.sum() < len(live)  # some images are gone, some stay
+        np.testing.assert_array_equal(got[live], want)
+        np.testing.assert_array_equal(slot[live], np.arange(n_live))
+        # a gone image sits where no particle can pair with it
+        gone = got[~live]
+        assert np.all(np.hypot(gone[:, 0, None] - xm, gone[:, 1, None] - ym) > 1e6)
 
 
 def test_pairs_from_the_list_are_the_pairs_from_the_cells():
@@ -82,14 +86,21 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
         rects, nbr, pdx, pdy, pf, count, s.scheme)
     want = st.fresh_pairs(xm, ym, u, v, rho, m, prm, segments, concave, convex, rects,
                           work_cells, s.scheme)
-    np.testing.assert_array_equal(got[0], want[0])  # the same ghosts, in the same order
+    nf, live = len(x), slot >= 0
+    # the same ghosts, in the same order, the gone images of the pool apart
+    np.testing.assert_array_equal(got[0][live], want[0])
+    assert got[8] == want[0].shape[0]
     count_c, nbr_c, pdx_c, pdy_c, pf_c = work_cells[:5]
     np.testing.assert_array_equal(count, count_c)
+    # a ghost's index in the list is its pool row; in the fresh table, its compact row
+    row_of = slot[np.maximum(nbr - nf, 0)]
+    rows = np.where(nbr >= nf, np.where(row_of >= 0, nf + row_of, -1), nbr)
     cut = 0
     for a in range(len(x)):
         k = count[a]
-        i, j = np.argsort(nbr[a, :k]), np.argsort(nbr_c[a, :k])
-        np.testing.assert_array_equal(nbr[a, :k][i], nbr_c[a, :k][j])
+        assert np.all(rows[a, :k] >= 0)  # no gone image was paired
+        i, j = np.argsort(rows[a, :k]), np.argsort(nbr_c[a, :k])
+        np.testing.assert_array_equal(rows[a, :k][i], nbr_c[a, :k][j])
         for mine, theirs in ((pdx, pdx_c), (pdy, pdy_c), (pf, pf_c)):
             np.testing.assert_array_equal(mine[a, :k][i], theirs[a, :k][j])
         near = np.hypot(xm[a] - got[1], ym[a] - got[2]) < 2 * h
