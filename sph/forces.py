@@ -102,7 +102,7 @@ def blocked(a, b, near, anchor, rects):
 
 
 @njit(cache=True, inline="always")
-def drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy):
+def drop_blocked(a, k, near, anchor, rects, nbr, pf):
     """Remove from a's first k pairs those ``blocked`` by an obstacle, keeping the order;
     returns the new count (a row past ``nbr.shape[1]`` has overflowed: left for the caller).
 
@@ -118,8 +118,7 @@ def drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy):
         b = nbr[a, j]
         if not blocked(a, b, near, anchor, rects):
             nbr[a, kept] = b
-            pdx[a, kept] = pdx[a, j]
-            pdy[a, kept] = pdy[a, j]
+            pf[a, kept] = pf[a, j]
             kept += 1
     return kept
 
@@ -155,7 +154,7 @@ MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % c
 
 
 @njit(cache=True, inline="always")
-def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pdx, pdy, k, index_only):
+def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pf, k, index_only):
     """Append the neighbours of a among sorted slots lo..hi-1; returns the new count."""
     for kk in range(lo, hi):
         dx = min_image(xa - xs[kk], period)
@@ -164,17 +163,17 @@ def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pdx, pdy, k, in
         b = order[kk]
         # a candidate may sit on a right now (a particle on its own image); a pair may not
         near_enough = (r2 < reach2) & (b != a) if index_only else (r2 < reach2) & (r2 > 0.0)
-        k = keep_pair(a, b, dx, dy, near_enough, k, nbr, pdx, pdy, not index_only)
+        k = keep_pair(a, b, r2, near_enough, k, nbr, pf, not index_only)
     return k
 
 
 @njit(cache=True, inline="always")
-def keep_pair(a, b, dx, dy, keep, k, nbr, pdx, pdy, geometry):
-    """Write b, at x_a - x_b = (dx, dy), at the end of a's row, which grows only if ``keep``;
+def keep_pair(a, b, r2, keep, k, nbr, pf, geometry):
+    """Write b, at squared distance r2, at the end of a's row, which grows only if ``keep``;
     returns the new count (past ``nbr.shape[1]``:
-    overflow, the last slot overwritten, and the caller must stop). With ``geometry``, the
-    separation is stored too; the kernel factors are filled afterwards, for the whole row
-    (``pair_weights``), and pairs seen through an obstacle are removed then (``drop_blocked``).
+    overflow, the last slot overwritten, and the caller must stop). With ``geometry``, r2 is
+    stored in ``pf``, which ``pair_weights`` then turns into the kernel factors of the whole
+    row; pairs seen through an obstacle are removed before that (``drop_blocked``).
 
     Whether a candidate is kept is random from one to the next, so it is not a branch: the
     slot is written either way (on slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread, the Verlet
@@ -184,30 +183,30 @@ def keep_pair(a, b, dx, dy, keep, k, nbr, pdx, pdy, geometry):
     j = min(k, nbr.shape[1] - 1)
     nbr[a, j] = b
     if geometry:
-        pdx[a, j] = dx
-        pdy[a, j] = dy
+        pf[a, j] = r2
     return k + 1 if keep else k
 
 
 @njit(cache=True, inline="always")
-def pair_weights(a, k, pdx, pdy, pf, inv_h, kfac):
-    """(dW/dr) / r of a's first k pairs from their stored separations, in float32.
+def pair_weights(a, k, pf, inv_h, kfac):
+    """(dW/dr) / r of a's first k pairs, in float32, in place of their squared distances.
 
     A loop of its own, without branches: the square root and the division are most of a pair's
     cost, and here they vectorise (slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread: the Verlet
     filter took 276-302 ns per fluid particle with the factors computed in its own loop,
-    183-191 with this one). The separations are the float32 ones the passes read.
+    183-191 with this one).
     """
     for j in range(min(k, pf.shape[1])):
-        ex, ey = pdx[a, j], pdy[a, j]
-        pf[a, j] = grad_factor(math.sqrt(ex * ex + ey * ey), inv_h, kfac)
+        pf[a, j] = grad_factor(math.sqrt(pf[a, j]), inv_h, kfac)
 
 
 @njit(cache=True, parallel=True, inline="always")
-def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr, pdx, pdy, pf,
-              count, scheme, reach=0.0):
+def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr, pf, count,
+              scheme, reach=0.0):
     """Neighbours of each fluid particle a within the support 2h that it sees (not through an
-    obstacle): ``nbr[a, :count[a]]``, with x_a - x_b (minimum image) and (dW/dr) / r.
+    obstacle): ``nbr[a, :count[a]]``, with (dW/dr) / r (``pair_weights``). The passes take
+    x_a - x_b from the positions: stored, the separations were two more float32 arrays that
+    the list wrote and every pass read, which outgrow the caches at large N.
 
     With ``reach`` > 0, the candidates of a Verlet list instead (``sph.verlet``): only the
     indices of every particle within ``reach``, the obstacle test left to each step.
@@ -237,12 +236,12 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
                     lo, hi = start[c], start[c + 1]
                 else:
                     lo, hi = start[row + max(ix - 1, 0)], start[row + min(ix + 1, ncx - 1) + 1]
-                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pdx, pdy, k,
+                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pf, k,
                           index_only)
         if not index_only:
             if scheme & OBSTACLES:
-                k = drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy)
-            pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
+                k = drop_blocked(a, k, near, anchor, rects, nbr, pf)
+            pair_weights(a, k, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)
 
@@ -287,7 +286,7 @@ def gradient_needed(scheme):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy, pf,
+def continuity_and_gradient(nf, x, y, period, u, v, us, vs, rho, m, rheo, count, nbr, pf,
                             delta_ch, eta2, drho, grad, mu, txx, txy, tyy, scheme):
     """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
 
@@ -303,7 +302,7 @@ def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy
     vol = volumes(m, rho, (scheme & DIFFUSION) != 0 or gradient_needed(scheme))
     for a in prange(nf):
         need_grad = gradient_needed(scheme)  # in the loop: see ``gradient_needed``
-        ua, va, rhoa = u[a], v[a], rho[a]
+        xa, ya, ua, va, rhoa = x[a], y[a], u[a], v[a], rho[a]
         dr = 0.0
         diff = 0.0
         g00 = 0.0
@@ -312,7 +311,8 @@ def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy
         g11 = 0.0
         for k in range(count[a]):
             b = np.uint32(nbr[a, k])  # unsigned: no negative-index wraparound per gather
-            ex, ey, f = np.float64(pdx[a, k]), np.float64(pdy[a, k]), np.float64(pf[a, k])
+            ex, ey = min_image(xa - x[b], period), ya - y[b]
+            f = np.float64(pf[a, k])
             wx, wy = f * ex, f * ey
             dr += m[b] * ((ua - us[b]) * wx + (va - vs[b]) * wy)
             if scheme & DIFFUSION:
@@ -351,8 +351,8 @@ def continuity_and_gradient(nf, u, v, us, vs, rho, m, rheo, count, nbr, pdx, pdy
 
 
 @njit(cache=True, parallel=True, inline="always")
-def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2, gx, gy,
-             count, nbr, pdx, pdy, pf, mu, dudt, dvdt, scheme):
+def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha,
+             eta2, gx, gy, count, nbr, pf, mu, dudt, dvdt, scheme):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).
 
     Viscous terms per ``scheme``: with STRESS, the viscous stress T in the stress form (the
@@ -374,7 +374,7 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
         # in the loop, not before it: see ``gradient_needed``
         stress = (scheme & VISCOUS) != 0 and (scheme & STRESS) != 0
         laplacian = (scheme & VISCOUS) != 0 and (scheme & (STRESS | IMPLICIT)) == 0
-        ua, va, ra, ira = u[a], v[a], rho[a], inv_rho[a]
+        xa, ya, ua, va, ra, ira = x[a], y[a], u[a], v[a], rho[a], inv_rho[a]
         pa = p[a]
         sxa, sya, sxya = -pa, -pa, 0.0
         if stress:
@@ -385,7 +385,8 @@ def momentum(nf, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha, eta2
         ay = 0.0
         for k in range(count[a]):
             b = np.uint32(nbr[a, k])  # unsigned: see ``continuity_and_gradient``
-            dx, dy, f = np.float64(pdx[a, k]), np.float64(pdy[a, k]), np.float64(pf[a, k])
+            dx, dy = min_image(xa - x[b], period), ya - y[b]
+            f = np.float64(pf[a, k])
             wx, wy = f * dx, f * dy
             rb = rho[b]
             mb = m[b]

@@ -19,20 +19,23 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .neighbours import min_image
+
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_system(nf, rho, m, mu, ghosts, dt, eta2, count, nbr, pdx, pdy, pf, col, coef, diag):
+def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, pf, col, coef,
+                   diag):
     """Fill, for each fluid particle a, ``col[a, :]`` (fluid index, -1 past the end), the
     off-diagonal weights ``coef`` (dt |k_ab| s_b) and ``diag`` (1 + dt sum |k_ab|, own mirror
     folded in), from the step's pair list (see ``forces.pair_list``)."""
     for a in prange(nf):
-        ra = rho[a]
+        xa, ya, ra = x[a], y[a], rho[a]
         d = 1.0
         k = 0
         for q in range(count[a]):
             b = nbr[a, q]
             ub = np.uint32(b)  # unsigned: no negative-index wraparound per gather
-            ex, ey = np.float64(pdx[a, q]), np.float64(pdy[a, q])
+            ex, ey = min_image(xa - x[ub], period), ya - y[ub]
             r2 = ex * ex + ey * ey
             # one division per pair: mu_ab = 4 mu_a mu_b / (mu_a + mu_b) folded in
             w = (-dt * m[ub] * 4.0 * mu[a] * mu[ub] * np.float64(pf[a, q]) * r2

@@ -76,20 +76,21 @@ LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in `
 
 def work_arrays(nf: int) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
-    pair list (count, nbr, x_ab, y_ab, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
+    pair list (count, nbr, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
     accelerations, the implicit system (columns, weights, diagonal). Each step rewrites them
     before it reads them.
 
-    The pair geometry and the implicit weights are float32: every pass reads them, and in
+    The kernel factors and the implicit weights are float32: every pass reads them, and in
     float64 they outgrow the L2 cache at a few thousand particles (slope20_h5, dx = 6 mm,
     t = 0.6 s, Verlet list on, alternated processes: 1,310-1,344 -> 1,084-1,091 ns per
     particle-step on 1 thread, 655 -> 640 on 2, where two caches hold them); their rounding,
-    6e-8 relative, is far below the scheme's errors. Sums are accumulated in float64.
+    6e-8 relative, is far below the scheme's errors. Sums are accumulated in float64. The
+    separations x_a - x_b are not stored: each pass takes them from the positions.
     """
     shape = (nf, MAX_PAIRS)
     f32 = np.float32
     return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32),
-            np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32), np.zeros(shape, dtype=f32),
+            np.zeros(shape, dtype=f32),
             np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)), np.zeros(nf), np.zeros(nf),
             np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=f32), np.zeros(nf))
 
@@ -149,9 +150,9 @@ def fresh_pairs(x, y, u, v, rho, m, prm, segments, concave, convex, rects, work,
     """Step 1 from scratch: ghosts, cells, combined arrays and the pair list."""
     gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near = neighbourhood(
         x, y, u, v, rho, m, prm, segments, concave, convex, rects, scheme)
-    count, nbr, pdx, pdy, pf = work[:5]
+    count, nbr, pf = work[:3]
     most = pair_list(x.shape[0], X, Y, prm[H], grid, start, order, xs, ys, near, anchor, rects,
-                     nbr, pdx, pdy, pf, count, scheme)
+                     nbr, pf, count, scheme)
     return gh, X, Y, U, V, R, P, M, grid, start, order, most
 
 
@@ -162,7 +163,7 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
     if most > MAX_PAIRS:
         raise RuntimeError("a particle has more neighbours than the pair list holds "
                            "(compressed far beyond the weakly compressible range)")
-    count, nbr, pdx, pdy, pf, drho, mu, grad = work[:8]
+    count, nbr, pf, drho, mu, grad = work[:6]
     nf, n = x.shape[0], X.shape[0]
     if scheme & SPLIT:  # ghosts' free-slip image for continuity and artificial viscosity
         US, VS = U.copy(), V.copy()
@@ -171,9 +172,9 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
         US, VS = U, V
     nt = n if scheme & STRESS else 0
     txx, txy, tyy = np.zeros(nt), np.zeros(nt), np.zeros(nt)
-    mu_big = continuity_and_gradient(nf, U, V, US, VS, R, M, rheo, count, nbr, pdx, pdy, pf,
-                                     prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho, grad, mu,
-                                     txx, txy, tyy, scheme)
+    mu_big = continuity_and_gradient(nf, X, Y, prm[PERIOD], U, V, US, VS, R, M, rheo, count,
+                                     nbr, pf, prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho,
+                                     grad, mu, txx, txy, tyy, scheme)
     if acc[DT_LAST] > 0.0:
         update_density(rho, rho_acc, drho, prm, cnt, acc)
         c2 = prm[C] * prm[C]
@@ -288,13 +289,14 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v, du, dv):
+def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, u, v, du, dv):
     """Backward-Euler viscous correction of (u, v) in place, started from the last two
     steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``); returns the solver
     iterations."""
-    count, nbr, pdx, pdy, pf = work[:5]
-    col, cf, diag = work[10:13]
-    viscous_system(nf, R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pdx, pdy, pf, col, cf, diag)
+    count, nbr, pf = work[:3]
+    col, cf, diag = work[8:11]
+    viscous_system(nf, X, Y, prm[PERIOD], R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pf, col,
+                   cf, diag)
     u_star, v_star = u.copy(), v.copy()
     return solve(u_star, v_star, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX, du, dv)
 
@@ -320,8 +322,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     nf = x.shape[0]
     ng_last = 0
     implicit = (scheme & IMPLICIT) != 0
-    count, nbr, pdx, pdy, pf = work[:5]
-    dudt, dvdt = work[8], work[9]
+    count, nbr, pf = work[:3]
+    dudt, dvdt = work[6], work[7]
     pool, slot, x_ref, y_ref, cand, ncand, du_last, dv_last = lists
     skin = prm[SKIN] * prm[H]
     for _step in range(max_steps):
@@ -341,7 +343,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         gh, X, Y, U, V, R, P, M, ng_live, most = neighbourhood_from_list(
             pool, cand, ncand, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
             prm[GY], prm[RHO0], prm[P0], prm[C] * prm[C], segments, concave, convex, rects,
-            nbr, pdx, pdy, pf, count, scheme)
+            nbr, pf, count, scheme)
         mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
                                                       rho_acc, prm, rheo, cnt, acc, work, scheme)
         ng_last = ng_live  # the ghost arrays also hold the pool's gone images
@@ -349,8 +351,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if scheme & WINDOW:  # the literal test keeps the probe out of the other variants
             if sample:
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], win, wbuf)
-        momentum(nf, U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C], prm[ALPHA],
-                 prm[ETA2], prm[GX], prm[GY], count, nbr, pdx, pdy, pf, mu_all, dudt, dvdt,
+        momentum(nf, X, Y, prm[PERIOD], U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C],
+                 prm[ALPHA], prm[ETA2], prm[GX], prm[GY], count, nbr, pf, mu_all, dudt, dvdt,
                  scheme)
         speed2 = 0.0
         accel2 = 0.0
@@ -370,7 +372,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
-            n_its = viscous_solve(nf, R, M, mu_all, gh, dt, prm, work, u, v, du_last, dv_last)
+            n_its = viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, u, v, du_last,
+                                  dv_last)
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1

@@ -48,8 +48,7 @@ def build(x, y, h, skin, period, segments, concave, convex, cand, ncand):
     grid, start, order, xs, ys = sorted_cells(px, py, support + skin, period)
     none = np.empty((0, 0))
     most = pair_list(nf, px, py, h, grid, start, order, xs, ys, np.zeros(0, dtype=np.int8),
-                     np.zeros((0, 2)), np.zeros((0, 4)), cand, none, none, none, ncand, 0,
-                     support + skin)
+                     np.zeros((0, 2)), np.zeros((0, 4)), cand, none, ncand, 0, support + skin)
     return pool, most
 
 
@@ -66,8 +65,8 @@ def moved_beyond(x, y, x_ref, y_ref, limit, period):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def pair_filter(nf, x, y, h, period, cand, ncand, near, anchor, rects, nbr, pdx, pdy, pf,
-                count, scheme):
+def pair_filter(nf, x, y, h, period, cand, ncand, near, anchor, rects, nbr, pf, count,
+                scheme):
     """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
     through an obstacle (tested once the row is found: ``drop_blocked``). Ghost candidates
     index the pool's rows, which ``x, y`` hold (a gone image far away). Returns the largest
@@ -82,18 +81,18 @@ def pair_filter(nf, x, y, h, period, cand, ncand, near, anchor, rects, nbr, pdx,
             dx = min_image(xa - x[ub], period)
             dy = ya - y[ub]
             r2 = dx * dx + dy * dy
-            k = keep_pair(a, ub, dx, dy, (r2 < support2) & (r2 > 0.0), k, nbr, pdx, pdy, True)
+            k = keep_pair(a, ub, r2, (r2 < support2) & (r2 > 0.0), k, nbr, pf, True)
         if scheme & OBSTACLES:
-            k = drop_blocked(a, k, near, anchor, rects, nbr, pdx, pdy)
-        pair_weights(a, k, pdx, pdy, pf, inv_h, kfac)
+            k = drop_blocked(a, k, near, anchor, rects, nbr, pf)
+        pair_weights(a, k, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)
 
 
 @njit(cache=True, parallel=True, inline="always")
 def neighbourhood_from_list(pool, cand, ncand, slot, x, y, u, v, rho, m, h, period, gx, gy,
-                            rho0, p0, c2, segments, concave, convex, rects, nbr, pdx, pdy, pf,
-                            count, scheme):
+                            rho0, p0, c2, segments, concave, convex, rects, nbr, pf, count,
+                            scheme):
     """This step's ghosts (the pool's rows: ``ghosts.refresh_ghosts``), combined arrays
     (fluid first) and pair list from a Verlet list; returns them with the number of live
     ghosts and the largest neighbour count."""
@@ -101,6 +100,6 @@ def neighbourhood_from_list(pool, cand, ncand, slot, x, y, u, v, rho, m, h, peri
     gh, live = refresh_ghosts(pool, x, y, segments, concave, convex, support, slot)
     X, Y, U, V, R, P, M = with_ghosts(x, y, u, v, rho, m, gh, gx, gy, rho0, p0, c2)
     anchor, near = obstacle_anchors(x, y, gh, rects, support, scheme)
-    most = pair_filter(x.shape[0], X, Y, h, period, cand, ncand, near, anchor, rects, nbr, pdx,
-                       pdy, pf, count, scheme)
+    most = pair_filter(x.shape[0], X, Y, h, period, cand, ncand, near, anchor, rects, nbr, pf,
+                       count, scheme)
     return gh, X, Y, U, V, R, P, M, live, most

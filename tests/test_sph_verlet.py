@@ -55,7 +55,7 @@ def test_pool_refreshed_after_moves_is_the_fresh_ghost_table():
 
 def test_pairs_from_the_list_are_the_pairs_from_the_cells():
     """A list built at one position, particles then moved by up to half the skin: each
-    particle's pairs filtered from it (neighbour, separation, kernel factor) are the ones the
+    particle's pairs filtered from it (neighbour, kernel factor) are the ones the
     cell scan finds at the new positions, ghosts included, obstacle pairs cut alike."""
     s = _solver("slope20_h5", {"sph.dx": 0.01, "run.t_end": 0.01})
     x, y, u, v, rho, m, _ = s._arrays()
@@ -78,19 +78,19 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
     ang = rng.uniform(0, 2 * np.pi, len(x))
     r = 0.5 * skin * np.sqrt(rng.uniform(0, 1, len(x)))
     xm, ym = x + r * np.cos(ang), y + r * np.sin(ang)
-    count, nbr, pdx, pdy, pf = work_list[:5]
+    count, nbr, pf = work_list[:3]
     slot = np.empty(pool.shape[0], dtype=np.int64)
     got = verlet.neighbourhood_from_list(
         pool, cand, ncand, slot, xm, ym, u, v, rho, m, h, prm[st.PERIOD], prm[st.GX],
         prm[st.GY], prm[st.RHO0], prm[st.P0], prm[st.C] ** 2, segments, concave, convex,
-        rects, nbr, pdx, pdy, pf, count, s.scheme)
+        rects, nbr, pf, count, s.scheme)
     want = st.fresh_pairs(xm, ym, u, v, rho, m, prm, segments, concave, convex, rects,
                           work_cells, s.scheme)
     nf, live = len(x), slot >= 0
     # the same ghosts, in the same order, the gone images of the pool apart
     np.testing.assert_array_equal(got[0][live], want[0])
     assert got[8] == want[0].shape[0]
-    count_c, nbr_c, pdx_c, pdy_c, pf_c = work_cells[:5]
+    count_c, nbr_c, pf_c = work_cells[:3]
     np.testing.assert_array_equal(count, count_c)
     # a ghost's index in the list is its pool row; in the fresh table, its compact row
     row_of = slot[np.maximum(nbr - nf, 0)]
@@ -101,8 +101,7 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
         assert np.all(rows[a, :k] >= 0)  # no gone image was paired
         i, j = np.argsort(rows[a, :k]), np.argsort(nbr_c[a, :k])
         np.testing.assert_array_equal(rows[a, :k][i], nbr_c[a, :k][j])
-        for mine, theirs in ((pdx, pdx_c), (pdy, pdy_c), (pf, pf_c)):
-            np.testing.assert_array_equal(mine[a, :k][i], theirs[a, :k][j])
+        np.testing.assert_array_equal(pf[a, :k][i], pf_c[a, :k][j])
         near = np.hypot(xm[a] - got[1], ym[a] - got[2]) < 2 * h
         cut += int(near.sum()) - 1 - k
     assert cut > 0  # some pairs were seen through the obstacle, and cut by both
