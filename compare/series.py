@@ -7,6 +7,7 @@ either the old complete file or the new complete one.
 from __future__ import annotations
 
 import csv
+import gzip
 import io
 import json
 import os
@@ -116,7 +117,9 @@ def write_csv(path: Path, series: Series) -> None:
 
 
 def read_csv(path: Path) -> Series:
-    with open(path, newline="", encoding="utf-8") as f:
+    """A series file, plain or gzip-compressed (``.gz``)."""
+    opener = gzip.open if str(path).endswith(".gz") else open
+    with opener(path, "rt", newline="", encoding="utf-8") as f:
         r = csv.reader(f)
         header = tuple(next(r, ()))
         if header != HEADER:

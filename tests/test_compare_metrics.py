@@ -156,7 +156,7 @@ def test_tolerance_file_covers_every_gated_family_with_a_reason():
     comp = compare(flume_series(), flume_series(), CASE, CROSS)
     fams = {m.family for m in comp.metrics}
     assert fams <= set(CROSS), fams - set(CROSS)
-    for name in ("cross", "self"):
+    for name in ("cross", "self", "scheme"):
         for fam, e in load_tolerances(name).items():
             assert len(e["why"]) > 20
             assert e["gate"] == (fam not in NEVER_GATED and e["gate"])
