@@ -137,5 +137,7 @@ def bench_pysph(plan: Any, work: Path) -> dict[str, Any]:
             "scheme (PEC integrator, adaptive dt, Wendland quintic, 4 boundary layers), serial "
             "build on 1 thread, OpenMP build with OMP_NUM_THREADS=2 on 2; ours: `dambreak_water` "
             f"physics on that tank (`compare.bench_pysph.our_overrides`). PySPH python: "
-            f"`{plan.pysph_python}`; OMP_WAIT_POLICY=PASSIVE for both (sph/__init__.py).")
+            f"`{plan.pysph_python}`; OMP_WAIT_POLICY=PASSIVE for both (sph/__init__.py). "
+            "CPU time: PySPH's of its solve, ours of the whole run (setup and output "
+            "included), so our CPU figure exceeds our wall figure even on one thread.")
     return {"rows": rows, "ratios": ratios, "note": note}
