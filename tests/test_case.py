@@ -313,3 +313,18 @@ def test_hash_covers_physics_not_numerics():
     assert FLUME.hash() == FLUME.with_overrides({"sph.dx": 0.005}).hash()
     assert FLUME.hash() != FLUME.with_overrides({"fluid.yield_stress": 50.0}).hash()
     assert set(PHYSICAL_SECTIONS) <= set(SCHEMA)
+
+
+def test_case_defaults_of_the_sph_numerics_are_the_solvers():
+    """The [sph] defaults of a case file and those of ``sph.scene.Numerics`` (the solver's, for
+    scenes built without a case) are written in two places: they must not drift apart."""
+    import dataclasses
+
+    from sph.scene import Numerics
+
+    solver = {f.name: f.default for f in dataclasses.fields(Numerics)
+              if f.default is not dataclasses.MISSING}
+    shared = set(solver) & set(SCHEMA["sph"])
+    assert len(shared) >= 12  # every numerical parameter but dx and threads
+    for key in sorted(shared):
+        assert SCHEMA["sph"][key][1] == solver[key], key
