@@ -61,7 +61,9 @@ def test_residual_window_pressure_matches_interfoam(flume_10s):
     assert sph == pytest.approx(vof, rel=tol)
 
 
-def _against_explicit(flume_10s):
+@pytest.fixture(scope="module")
+def against_explicit(flume_10s):
+    """Every metric of the run against the stored explicit one (read and computed once)."""
     case, _, run = flume_10s
     ref = read_csv(EXPLICIT / "series.csv.gz")
     return compare(run, ref, case, load_tolerances("scheme"), labels=("implicit", "explicit"))
@@ -77,12 +79,11 @@ def test_the_implicit_run_takes_the_acoustic_step(flume_10s):
 
 
 @pytest.mark.slow
-def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(flume_10s):
+def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explicit):
     """The observables issue 5 names: front, depth at X1-X3, peak obstacle pressure.
     Measured (dx = 1 cm, 10 s): front L2 0.58 %, depth RMS 2.8-3.9 % and peaks 0.3-3.2 % at
     X1-X3, filtered window peak 5.1 %."""
-    got = _against_explicit(flume_10s)
-    named = [m for m in got.metrics if m.family in ISSUE_FAMILIES]
+    named = [m for m in against_explicit.metrics if m.family in ISSUE_FAMILIES]
     assert {m.family for m in named} == set(ISSUE_FAMILIES)
     assert all(m.verdict in ("pass", "fail") for m in named)
     assert all(m.verdict == "pass" for m in named), [
@@ -98,5 +99,5 @@ def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(flume_10s):
     "stopped), integrated momentum at X1 / X3 4.2 / 5.2 % (tolerance 4 %), time of the "
     "filtered pressure peak 0.37 against 0.44 s (two maxima of similar height), residual "
     "window pressure 1.01 against 1.61 kPa (a window maximum over a few particles)"))
-def test_implicit_viscosity_within_every_scheme_tolerance(flume_10s):
-    assert not _against_explicit(flume_10s).failed()
+def test_implicit_viscosity_within_every_scheme_tolerance(against_explicit):
+    assert not against_explicit.failed()
