@@ -102,23 +102,24 @@ def blocked(a, b, near, anchor, rects):
 
 
 @njit(cache=True, inline="always")
-def drop_blocked(a, k, near, anchor, rects, nbr, pf):
-    """Remove from a's first k pairs those ``blocked`` by an obstacle, keeping the order;
-    returns the new count (a row past ``nbr.shape[1]`` has overflowed: left for the caller).
+def drop_blocked(a, k, row, cap, near, anchor, rects, nbr, pf):
+    """Remove from a's first k pairs (at ``row``, unsigned, of the flat list; ``cap`` slots)
+    those ``blocked`` by an obstacle, keeping the order; returns the new count (a row past
+    its capacity has overflowed: left for the caller).
 
     A pass of its own over the kept pairs of a particle near an obstacle, for both lists
     (``pair_list``, ``verlet.pair_filter``): inside the candidate loop, the obstacle test kept
     a dozen registers busy and made the loop spill to the stack for every candidate
     (slope20_h5, dx = 6 mm, t = 3 s, 2 threads).
     """
-    if near[a] == 0 or k > nbr.shape[1]:
+    if near[a] == 0 or k > cap:
         return k
     kept = 0
     for j in range(k):
-        b = nbr[a, j]
+        b = nbr[row + np.uint64(j)]
         if not blocked(a, b, near, anchor, rects):
-            nbr[a, kept] = b
-            pf[a, kept] = pf[a, j]
+            nbr[row + np.uint64(kept)] = b
+            pf[row + np.uint64(kept)] = pf[row + np.uint64(j)]
             kept += 1
     return kept
 
@@ -153,9 +154,26 @@ def obstacle_anchors(x, y, ghosts, rects, reach, scheme):
 MAX_PAIRS = 64  # neighbours within 2h: 20 on the initial lattice, ~30 at 40 % compression
 
 
+@njit(cache=True, parallel=True, inline="always")
+def strided_rows(nf, width, off):
+    """Row starts ``off[a] = a * width`` (``nf + 1`` of them): rows of one fixed capacity, for
+    a list whose counts are not known before it is filled.
+
+    The kernels index a flat list as ``np.uint64(off[a]) + np.uint64(q)``, q counted from 0:
+    an index whose sign the compiler cannot see gets a negative-index wraparound test per
+    access, which also kept ``pair_weights`` from vectorising (slope20_h5, 2.5k particles,
+    1 thread: the Verlet filter took 95 ns per fluid particle so, 59 with rows of a 2D
+    array).
+    """
+    for a in prange(nf + 1):
+        off[a] = a * width
+
+
 @njit(cache=True, inline="always")
-def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pf, k, index_only):
-    """Append the neighbours of a among sorted slots lo..hi-1; returns the new count."""
+def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, row, cap, nbr, pf, k,
+          index_only):
+    """Append the neighbours of a among sorted slots lo..hi-1 to its row (at ``row`` of the
+    flat list, ``cap`` slots); returns the new count."""
     for kk in range(lo, hi):
         dx = min_image(xa - xs[kk], period)
         dy = ya - ys[kk]
@@ -163,50 +181,56 @@ def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pf, k, index_on
         b = order[kk]
         # a candidate may sit on a right now (a particle on its own image); a pair may not
         near_enough = (r2 < reach2) & (b != a) if index_only else (r2 < reach2) & (r2 > 0.0)
-        k = keep_pair(a, b, r2, near_enough, k, nbr, pf, not index_only)
+        k = keep_pair(b, r2, near_enough, k, row, cap, nbr, pf, not index_only)
     return k
 
 
 @njit(cache=True, inline="always")
-def keep_pair(a, b, r2, keep, k, nbr, pf, geometry):
-    """Write b, at squared distance r2, at the end of a's row, which grows only if ``keep``;
-    returns the new count (past ``nbr.shape[1]``:
-    overflow, the last slot overwritten, and the caller must stop). With ``geometry``, r2 is
-    stored in ``pf``, which ``pair_weights`` then turns into the kernel factors of the whole
-    row; pairs seen through an obstacle are removed before that (``drop_blocked``).
+def keep_pair(b, r2, keep, k, row, cap, nbr, pf, geometry):
+    """Write b, at squared distance r2, after the k pairs of the row at ``row`` (unsigned) of
+    the flat list, which has ``cap`` slots; the row grows only if ``keep``. Returns the new
+    count (past ``cap``: overflow, the last slot overwritten, and the caller must stop).
+    With ``geometry``, r2 is stored in ``pf``, which ``pair_weights`` then turns into the
+    kernel factors of the whole row; pairs seen through an obstacle are removed before that
+    (``drop_blocked``).
 
     Whether a candidate is kept is random from one to the next, so it is not a branch: the
     slot is written either way (on slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread, the Verlet
     filter went from 317 to 145 ns per particle, ghosts counted, with this and
     ``pair_weights``).
     """
-    j = min(k, nbr.shape[1] - 1)
-    nbr[a, j] = b
+    j = row + np.uint64(min(k, cap - 1))
+    nbr[j] = b
     if geometry:
-        pf[a, j] = r2
+        pf[j] = r2
     return k + 1 if keep else k
 
 
 @njit(cache=True, inline="always")
-def pair_weights(a, k, pf, inv_h, kfac):
-    """(dW/dr) / r of a's first k pairs, in float32, in place of their squared distances.
+def pair_weights(row, cap, k, pf, inv_h, kfac):
+    """(dW/dr) / r of the first k pairs of the row at ``row`` (unsigned; ``cap`` slots), in
+    float32, in place of their squared distances.
 
     A loop of its own, without branches: the square root and the division are most of a pair's
     cost, and here they vectorise (slope20_h5, dx = 6 mm, t = 0.6 s, 1 thread: the Verlet
     filter took 276-302 ns per fluid particle with the factors computed in its own loop,
     183-191 with this one).
     """
-    for j in range(min(k, pf.shape[1])):
-        pf[a, j] = grad_factor(math.sqrt(pf[a, j]), inv_h, kfac)
+    for q in range(min(k, cap)):
+        j = row + np.uint64(q)
+        pf[j] = grad_factor(math.sqrt(pf[j]), inv_h, kfac)
 
 
 @njit(cache=True, parallel=True, inline="always")
 def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr, pf, count,
-              scheme, reach=0.0):
+              off, scheme, reach=0.0):
     """Neighbours of each fluid particle a within the support 2h that it sees (not through an
-    obstacle): ``nbr[a, :count[a]]``, with (dW/dr) / r (``pair_weights``). The passes take
-    x_a - x_b from the positions: stored, the separations were two more float32 arrays that
-    the list wrote and every pass read, which outgrow the caches at large N.
+    obstacle): ``nbr[off[a]:off[a] + count[a]]`` (a flat list: row a may hold up to
+    ``off[a + 1] - off[a]``), with (dW/dr) / r (``pair_weights``) at the same places of
+    ``pf``. The passes take x_a - x_b from the positions: stored, the separations were two
+    more float32 arrays that the list wrote and every pass read, which outgrow the caches at
+    large N. The caller lays out the rows (``strided_rows``, or a Verlet list's: see
+    ``verlet.pair_filter``).
 
     With ``reach`` > 0, the candidates of a Verlet list instead (``sph.verlet``): only the
     indices of every particle within ``reach``, the obstacle test left to each step.
@@ -214,8 +238,8 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
     ``xs, ys`` are the coordinates in cell order (``xs[k] = x[order[k]]``): the three cells of
     a row of the 3 x 3 block are consecutive in that order, so each row is one contiguous scan
     (a periodic grid wraps the row ends into separate scans). Returns the largest neighbour
-    count (more than ``nbr.shape[1]`` means overflow: pairs past the end overwrote the last
-    slot, and the caller must stop).
+    count (more than a row holds means overflow: pairs past its end overwrote its last slot,
+    and the caller must stop).
     """
     index_only = reach > 0.0
     reach2 = reach * reach if index_only else 4.0 * h * h
@@ -224,24 +248,25 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
     inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
     for a in prange(nf):
         xa, ya = x[a], y[a]
+        row, cap = np.uint64(off[a]), off[a + 1] - off[a]
         ix = min(max(int((xa - x0) / sx), 0), ncx - 1)
         iy = min(max(int((ya - y0) / sy), 0), ncy - 1)
         k = 0
         wrap = period > 0.0 and (ix == 0 or ix == ncx - 1)
         for jy in range(max(iy - 1, 0), min(iy + 2, ncy)):
-            row = jy * ncx
+            crow = jy * ncx
             for sg in range(3 if wrap else 1):  # one call site: each inlined copy costs compile
                 if wrap:
-                    c = row + (ix - 1 + sg) % ncx
+                    c = crow + (ix - 1 + sg) % ncx
                     lo, hi = start[c], start[c + 1]
                 else:
-                    lo, hi = start[row + max(ix - 1, 0)], start[row + min(ix + 1, ncx - 1) + 1]
-                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, nbr, pf, k,
-                          index_only)
+                    lo, hi = start[crow + max(ix - 1, 0)], start[crow + min(ix + 1, ncx - 1) + 1]
+                k = _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, row, cap, nbr, pf,
+                          k, index_only)
         if not index_only:
             if scheme & OBSTACLES:
-                k = drop_blocked(a, k, near, anchor, rects, nbr, pf)
-            pair_weights(a, k, pf, inv_h, kfac)
+                k = drop_blocked(a, k, row, cap, near, anchor, rects, nbr, pf)
+            pair_weights(row, cap, k, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)
 
@@ -287,7 +312,7 @@ def gradient_needed(scheme):
 
 @njit(cache=True, parallel=True, inline="always")
 def continuity_and_gradient(nf, x, y, period, u, v, us, vs, rho, m, rheo, count, nbr, pf,
-                            delta_ch, eta2, drho, grad, mu, txx, txy, tyy, scheme):
+                            off, delta_ch, eta2, drho, grad, mu, txx, txy, tyy, scheme):
     """Pass 1: d rho/dt, velocity gradient, apparent viscosity and stress T of fluid particles.
 
     ``u, v``: velocities for the gradient (ghosts: no-slip image); ``us, vs``: for d rho/dt
@@ -309,10 +334,12 @@ def continuity_and_gradient(nf, x, y, period, u, v, us, vs, rho, m, rheo, count,
         g01 = 0.0
         g10 = 0.0
         g11 = 0.0
-        for k in range(count[a]):
-            b = np.uint32(nbr[a, k])  # unsigned: no negative-index wraparound per gather
+        row = np.uint64(off[a])  # unsigned indices: see ``strided_rows``
+        for q in range(count[a]):
+            k = row + np.uint64(q)
+            b = np.uint32(nbr[k])  # unsigned: no negative-index wraparound per gather
             ex, ey = min_image(xa - x[b], period), ya - y[b]
-            f = np.float64(pf[a, k])
+            f = np.float64(pf[k])
             wx, wy = f * ex, f * ey
             dr += m[b] * ((ua - us[b]) * wx + (va - vs[b]) * wy)
             if scheme & DIFFUSION:
@@ -352,7 +379,7 @@ def continuity_and_gradient(nf, x, y, period, u, v, us, vs, rho, m, rheo, count,
 
 @njit(cache=True, parallel=True, inline="always")
 def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha,
-             eta2, gx, gy, count, nbr, pf, mu, dudt, dvdt, scheme):
+             eta2, gx, gy, count, nbr, pf, off, mu, dudt, dvdt, scheme):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).
 
     Viscous terms per ``scheme``: with STRESS, the viscous stress T in the stress form (the
@@ -383,10 +410,12 @@ def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_soun
             sxya = txy[a]
         ax = 0.0
         ay = 0.0
-        for k in range(count[a]):
-            b = np.uint32(nbr[a, k])  # unsigned: see ``continuity_and_gradient``
+        row = np.uint64(off[a])
+        for q in range(count[a]):
+            k = row + np.uint64(q)
+            b = np.uint32(nbr[k])  # unsigned: see ``continuity_and_gradient``
             dx, dy = min_image(xa - x[b], period), ya - y[b]
-            f = np.float64(pf[a, k])
+            f = np.float64(pf[k])
             wx, wy = f * dx, f * dy
             rb = rho[b]
             mb = m[b]

@@ -23,22 +23,25 @@ from .neighbours import min_image
 
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, pf, col, coef,
-                   diag):
-    """Fill, for each fluid particle a, ``col[a, :]`` (fluid index, -1 past the end), the
-    off-diagonal weights ``coef`` (dt |k_ab| s_b) and ``diag`` (1 + dt sum |k_ab|, own mirror
-    folded in), from the step's pair list (see ``forces.pair_list``)."""
+def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, pf, off, col,
+                   coef, diag):
+    """Fill, for each fluid particle a, its row of ``col`` (fluid indices, then -1 if the row
+    is not full), the off-diagonal weights ``coef`` (dt |k_ab| s_b) and ``diag``
+    (1 + dt sum |k_ab|, own mirror folded in), from the step's pair list (see
+    ``forces.pair_list``), in its rows: row a is ``off[a]:off[a + 1]``."""
     for a in prange(nf):
         xa, ya, ra = x[a], y[a], rho[a]
         d = 1.0
+        row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
         k = 0
         for q in range(count[a]):
-            b = nbr[a, q]
+            i = row + np.uint64(q)
+            b = nbr[i]
             ub = np.uint32(b)  # unsigned: no negative-index wraparound per gather
             ex, ey = min_image(xa - x[ub], period), ya - y[ub]
             r2 = ex * ex + ey * ey
             # one division per pair: mu_ab = 4 mu_a mu_b / (mu_a + mu_b) folded in
-            w = (-dt * m[ub] * 4.0 * mu[a] * mu[ub] * np.float64(pf[a, q]) * r2
+            w = (-dt * m[ub] * 4.0 * mu[a] * mu[ub] * np.float64(pf[i]) * r2
                  / ((mu[a] + mu[ub]) * ra * rho[ub] * (r2 + eta2)))
             d += w
             j, s = b, 1.0
@@ -47,16 +50,16 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
             if j == np.int64(a):  # the prange index is unsigned: mixed, they compare as floats
                 d -= w * s
             else:
-                col[a, k] = j
-                coef[a, k] = w * s
+                col[row + np.uint64(k)] = j
+                coef[row + np.uint64(k)] = w * s
                 k += 1
         diag[a] = d
-        if k < col.shape[1]:
-            col[a, k] = -1
+        if k < off[a + 1] - off[a]:
+            col[row + np.uint64(k)] = -1
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _apply2(col, coef, diag, xu, xv, ou, ov):
+def _apply2(off, col, coef, diag, xu, xv, ou, ov):
     """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights: one pass over the matrix
     for both velocity components; returns xu . ou and xv . ov (CG's step length needs them:
     a parallel loop of their own would cost another pass and another launch)."""
@@ -65,11 +68,12 @@ def _apply2(col, coef, diag, xu, xv, ou, ov):
     for a in prange(xu.shape[0]):
         da = diag[a]
         su, sv = da * xu[a], da * xv[a]
-        for k in range(col.shape[1]):
-            j = col[a, k]
+        row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
+        for k in range(off[a + 1] - off[a]):
+            j = col[row + np.uint64(k)]
             if j < 0:
                 break
-            cw = coef[a, k]
+            cw = coef[row + np.uint64(k)]
             uj = np.uint32(j)  # j >= 0 here; unsigned: no wraparound per gather
             su -= cw * xu[uj]
             sv -= cw * xv[uj]
@@ -80,7 +84,7 @@ def _apply2(col, coef, diag, xu, xv, ou, ov):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _pcg2(col, coef, diag, bu, bv, xu, xv, tol, max_iter):
+def _pcg2(off, col, coef, diag, bu, bv, xu, xv, tol, max_iter):
     """Jacobi-preconditioned conjugate gradients for A xu = bu and A xv = bv together.
 
     Two independent CG recurrences (each its own alpha and beta) share every matrix pass and
@@ -92,7 +96,7 @@ def _pcg2(col, coef, diag, bu, bv, xu, xv, tol, max_iter):
     n = bu.shape[0]
     ru, zu, pu, qu = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     rv, zv, pv, qv = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    _apply2(col, coef, diag, xu, xv, qu, qv)
+    _apply2(off, col, coef, diag, xu, xv, qu, qv)
     rzu = 0.0
     rzv = 0.0
     wu = 0.0
@@ -108,7 +112,7 @@ def _pcg2(col, coef, diag, bu, bv, xu, xv, tol, max_iter):
     for it in range(max_iter):
         if wu < tol and wv < tol:
             return it
-        pqu, pqv = _apply2(col, coef, diag, pu, pv, qu, qv)
+        pqu, pqv = _apply2(off, col, coef, diag, pu, pv, qu, qv)
         au = rzu / pqu if wu >= tol and pqu > 0.0 else 0.0
         av = rzv / pqv if wv >= tol and pqv > 0.0 else 0.0
         rzu_new = 0.0
@@ -135,7 +139,7 @@ def _pcg2(col, coef, diag, bu, bv, xu, xv, tol, max_iter):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def solve(u_star, v_star, col, coef, diag, u, v, tol, max_iter, du, dv):
+def solve(u_star, v_star, off, col, coef, diag, u, v, tol, max_iter, du, dv):
     """Solve the viscous system for (u, v) from (u*, v*); the tolerance is relative to the
     largest speed. Returns the iterations (both components together).
 
@@ -149,7 +153,7 @@ def solve(u_star, v_star, col, coef, diag, u, v, tol, max_iter, du, dv):
         u[a] = u_star[a] + 2.0 * du[0, a] - du[1, a]
         v[a] = v_star[a] + 2.0 * dv[0, a] - dv[1, a]
         scale = max(scale, abs(u_star[a]), abs(v_star[a]))
-    its = _pcg2(col, coef, diag, u_star, v_star, u, v, tol * scale, max_iter)
+    its = _pcg2(off, col, coef, diag, u_star, v_star, u, v, tol * scale, max_iter)
     for a in prange(u_star.shape[0]):
         du[1, a], dv[1, a] = du[0, a], dv[0, a]
         du[0, a], dv[0, a] = u[a] - u_star[a], v[a] - v_star[a]

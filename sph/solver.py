@@ -182,8 +182,10 @@ class Solver:
                      grid, start, order)
 
     def advance_to(self, t_stop: float, max_steps: int = CHUNK) -> None:
-        """Step until ``t_stop`` (or ``max_steps``), removing particles past the outflow."""
+        """Step until ``t_stop`` (or ``max_steps``), removing particles past the outflow; the
+        run ends at the scene's ``t_end``, so a later ``t_stop`` stops there."""
         self.load_kernels()
+        t_stop = min(t_stop, self.scene.t_end)  # the step loop never passes t_end
         while self.t < t_stop and max_steps > 0:
             before = self.steps
             try:
@@ -192,7 +194,7 @@ class Solver:
             except KeyboardInterrupt:
                 self._forget_list()  # a list the call built may be lost with its results
                 raise
-            self.lists = (*rebuilt, *self.lists[4:])
+            self.lists = (*rebuilt, *self.lists[6:])
             self._drain_window()
             max_steps -= self.steps - before
             if self.steps > before:  # a call that only drained the window built no ghosts
@@ -223,8 +225,8 @@ class Solver:
 
     def _forget_list(self) -> None:
         """Make the next step build the Verlet list (empty reference positions)."""
-        pool, slot, _, _, cand, ncand, du, dv = self.lists
-        self.lists = (pool, slot, np.empty(0), np.empty(0), cand, ncand, du, dv)
+        pool, slot, _, _, cand, cand_off, du, dv = self.lists
+        self.lists = (pool, slot, np.empty(0), np.empty(0), cand, cand_off, du, dv)
 
     # ------------------------------------------------------------------ the run
     def run(self, progress: Callable[[float, float, int, float, str], None] | None = None,

@@ -44,7 +44,8 @@ import math
 import numpy as np
 from numba import literally, njit, prange
 
-from .forces import MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anchors, pair_list
+from .forces import (MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anchors, pair_list,
+                     strided_rows)
 from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
                      with_ghosts)
 from .implicit import solve, viscous_system
@@ -76,7 +77,7 @@ LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in `
 
 def work_arrays(nf: int) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
-    pair list (count, nbr, (dW/dr)/r), d rho/dt, viscosity, velocity gradient,
+    pair list (count, nbr, (dW/dr)/r: flat, with row starts ``off``, the last array), d rho/dt, viscosity, velocity gradient,
     accelerations, the implicit system (columns, weights, diagonal). Each step rewrites them
     before it reads them.
 
@@ -87,26 +88,27 @@ def work_arrays(nf: int) -> tuple:
     6e-8 relative, is far below the scheme's errors. Sums are accumulated in float64. The
     separations x_a - x_b are not stored: each pass takes them from the positions.
     """
-    shape = (nf, MAX_PAIRS)
+    cap = nf * MAX_PAIRS
     f32 = np.float32
-    return (np.zeros(nf, dtype=np.int64), np.zeros(shape, dtype=np.int32),
-            np.zeros(shape, dtype=f32),
+    return (np.zeros(nf, dtype=np.int64), np.zeros(cap, dtype=np.int32),
+            np.zeros(cap, dtype=f32),
             np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)), np.zeros(nf), np.zeros(nf),
-            np.zeros(shape, dtype=np.int32), np.zeros(shape, dtype=f32), np.zeros(nf))
+            np.zeros(cap, dtype=np.int32), np.zeros(cap, dtype=f32), np.zeros(nf),
+            np.zeros(nf + 1, dtype=np.int64))
 
 
 def list_state(nf: int) -> tuple:
     """The state that outlives a call of ``run_steps`` (the caller keeps it, and checkpoints
-    it): the Verlet list (ghost pool, its slots, the positions at the build, the candidates
-    and their counts: ``verlet.build``) and the implicit solve's last two corrections (du, dv,
-    rows: the last step's, the one before).
+    it): the Verlet list (ghost pool, its slots, the positions at the build, the flat
+    candidate list and its row starts: ``verlet.build``) and the implicit solve's last two
+    corrections (du, dv, rows: the last step's, the one before).
 
     Empty reference positions mean "build at the next step": the caller starts so, and
     resets them when it removes particles. The list is otherwise valid across calls, whatever
     moved the particles in between, while none has moved half the skin (``moved_beyond``).
     """
     return (np.empty((0, GHOST_COLS)), np.empty(0, dtype=np.int64), np.empty(0), np.empty(0),
-            np.zeros((nf, MAX_CANDIDATES), dtype=np.int32), np.zeros(nf, dtype=np.int64),
+            np.zeros(0, dtype=np.int32), np.zeros(nf + 1, dtype=np.int64),
             np.zeros((2, nf)), np.zeros((2, nf)))
 
 
@@ -151,8 +153,10 @@ def fresh_pairs(x, y, u, v, rho, m, prm, segments, concave, convex, rects, work,
     gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near = neighbourhood(
         x, y, u, v, rho, m, prm, segments, concave, convex, rects, scheme)
     count, nbr, pf = work[:3]
+    off = work[11]
+    strided_rows(x.shape[0], MAX_PAIRS, off)
     most = pair_list(x.shape[0], X, Y, prm[H], grid, start, order, xs, ys, near, anchor, rects,
-                     nbr, pf, count, scheme)
+                     nbr, pf, count, off, scheme)
     return gh, X, Y, U, V, R, P, M, grid, start, order, most
 
 
@@ -164,6 +168,7 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
         raise RuntimeError("a particle has more neighbours than the pair list holds "
                            "(compressed far beyond the weakly compressible range)")
     count, nbr, pf, drho, mu, grad = work[:6]
+    off = work[11]
     nf, n = x.shape[0], X.shape[0]
     if scheme & SPLIT:  # ghosts' free-slip image for continuity and artificial viscosity
         US, VS = U.copy(), V.copy()
@@ -173,7 +178,7 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
     nt = n if scheme & STRESS else 0
     txx, txy, tyy = np.zeros(nt), np.zeros(nt), np.zeros(nt)
     mu_big = continuity_and_gradient(nf, X, Y, prm[PERIOD], U, V, US, VS, R, M, rheo, count,
-                                     nbr, pf, prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho,
+                                     nbr, pf, off, prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho,
                                      grad, mu, txx, txy, tyy, scheme)
     if acc[DT_LAST] > 0.0:
         update_density(rho, rho_acc, drho, prm, cnt, acc)
@@ -294,11 +299,11 @@ def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, u, v, du, dv):
     steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``); returns the solver
     iterations."""
     count, nbr, pf = work[:3]
-    col, cf, diag = work[8:11]
-    viscous_system(nf, X, Y, prm[PERIOD], R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pf, col,
-                   cf, diag)
+    col, cf, diag, off = work[8:12]
+    viscous_system(nf, X, Y, prm[PERIOD], R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pf, off,
+                   col, cf, diag)
     u_star, v_star = u.copy(), v.copy()
-    return solve(u_star, v_star, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX, du, dv)
+    return solve(u_star, v_star, off, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX, du, dv)
 
 
 @njit(cache=True, parallel=True)
@@ -313,37 +318,37 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
     in the time-step-limit index).
 
-    ``lists`` is the state of ``list_state``; the candidates and the last corrections are
-    updated in place. Returns (reason, number of ghosts at the last step, the new ghost pool,
-    its slots and the reference positions): the caller passes them, with the rest of
-    ``lists``, to the next call.
+    ``lists`` is the state of ``list_state``; the last corrections are updated in place.
+    Returns (reason, number of ghosts at the last step, the new ghost pool, its slots, the
+    reference positions, the candidates and their row starts): the caller passes them, with
+    the rest of ``lists``, to the next call.
     """
     literally(scheme)
     nf = x.shape[0]
     ng_last = 0
     implicit = (scheme & IMPLICIT) != 0
     count, nbr, pf = work[:3]
-    dudt, dvdt = work[6], work[7]
-    pool, slot, x_ref, y_ref, cand, ncand, du_last, dv_last = lists
+    dudt, dvdt, pair_off = work[6], work[7], work[11]
+    pool, slot, x_ref, y_ref, cand, cand_off, du_last, dv_last = lists
     skin = prm[SKIN] * prm[H]
     for _step in range(max_steps):
         # a full window buffer is drained by the caller before the neighbourhood is built
         sample = (scheme & WINDOW) != 0 and acc[T] >= win[W_NEXT] - 1e-9
         if sample and win[W_COUNT] >= wbuf.shape[0]:
-            return WINDOW_FULL, ng_last, pool, slot, x_ref, y_ref
+            return WINDOW_FULL, ng_last, pool, slot, x_ref, y_ref, cand, cand_off
         if x_ref.shape[0] != nf or moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
-            pool, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments, concave, convex,
-                                 cand, ncand)
-            if most_c > cand.shape[1]:
+            pool, cand, cand_off, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments,
+                                                 concave, convex)
+            if most_c > MAX_CANDIDATES or cand.shape[0] > nbr.shape[0]:
                 raise RuntimeError("a particle has more Verlet candidates than the list "
                                    "holds (compressed, or sph.neighbour_skin too large)")
             slot = np.empty(pool.shape[0], dtype=np.int64)
             x_ref, y_ref = x.copy(), y.copy()
             cnt[REBUILDS] += 1
         gh, X, Y, U, V, R, P, M, ng_live, most = neighbourhood_from_list(
-            pool, cand, ncand, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
+            pool, cand, cand_off, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
             prm[GY], prm[RHO0], prm[P0], prm[C] * prm[C], segments, concave, convex, rects,
-            nbr, pf, count, scheme)
+            nbr, pf, count, pair_off, scheme)
         mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
                                                       rho_acc, prm, rheo, cnt, acc, work, scheme)
         ng_last = ng_live  # the ghost arrays also hold the pool's gone images
@@ -352,8 +357,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             if sample:
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], win, wbuf)
         momentum(nf, X, Y, prm[PERIOD], U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C],
-                 prm[ALPHA], prm[ETA2], prm[GX], prm[GY], count, nbr, pf, mu_all, dudt, dvdt,
-                 scheme)
+                 prm[ALPHA], prm[ETA2], prm[GX], prm[GY], count, nbr, pf, pair_off, mu_all, dudt,
+                 dvdt, scheme)
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
@@ -362,7 +367,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             accel2 = max(accel2, dudt[i] * dudt[i] + dvdt[i] * dvdt[i])
             rho_min = min(rho_min, rho[i])
         if not (math.isfinite(speed2) and math.isfinite(accel2)):
-            return NOT_FINITE, ng_last, pool, slot, x_ref, y_ref
+            return NOT_FINITE, ng_last, pool, slot, x_ref, y_ref, cand, cand_off
         dt, lim = time_step(math.sqrt(speed2), math.sqrt(accel2), mu_big, rho_min, prm, scheme)
         last = False
         if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
@@ -402,7 +407,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
                 if x[i] > prm[LENGTH]:
                     crossed = True
         if crossed:
-            return OUTFLOW_CROSSED, ng_last, pool, slot, x_ref, y_ref
+            return OUTFLOW_CROSSED, ng_last, pool, slot, x_ref, y_ref, cand, cand_off
         if last or acc[T] >= t_stop:
-            return DONE, ng_last, pool, slot, x_ref, y_ref
-    return DONE, ng_last, pool, slot, x_ref, y_ref
+            return DONE, ng_last, pool, slot, x_ref, y_ref, cand, cand_off
+    return DONE, ng_last, pool, slot, x_ref, y_ref, cand, cand_off

@@ -22,7 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import drop_blocked, keep_pair, largest, obstacle_anchors, pair_list, pair_weights
+from .forces import (drop_blocked, keep_pair, largest, obstacle_anchors, pair_list, pair_weights,
+                     strided_rows)
 from .ghosts import ghost_table, refresh_ghosts, with_ghosts
 from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
@@ -32,10 +33,18 @@ MAX_CANDIDATES = 96  # within 2.6 h: 31 on the initial lattice at h = 1.2 dx, ~4
 
 
 @njit(cache=True, parallel=True)
-def build(x, y, h, skin, period, segments, concave, convex, cand, ncand):
-    """Candidates of each fluid particle within 2h + ``skin`` into ``cand[a, :ncand[a]]``
-    (fluid indices, then nf + k for pool entry k); returns the ghost pool and the largest
-    candidate count (more than ``cand.shape[1]`` means overflow)."""
+def build(x, y, h, skin, period, segments, concave, convex):
+    """Candidates of each fluid particle within 2h + ``skin``: returns the ghost pool, the
+    flat candidate list ``cand`` (fluid indices, then nf + k for pool entry k), its row starts
+    ``off`` (row a is ``cand[off[a]:off[a + 1]]``) and the largest candidate count (more than
+    ``MAX_CANDIDATES`` means overflow, and the list is then empty).
+
+    The rows are found in rows of fixed capacity, then packed end to end: every step's pair
+    list then shares the packed rows (a pair is a candidate), so the filter and every pass
+    stream dense arrays. In rows of 96 candidates and 64 pairs (about 20 used), the filter
+    cost twice as much per particle at 160k particles as at 2.5k (slope20_h5, explicit,
+    1 thread, in the first steps: 102 against 47 ns per fluid particle; 51 with rows of 24).
+    """
     nf = x.shape[0]
     support = 2.0 * h
     pool = ghost_table(x, y, nf, segments, concave, convex, support, 0.5 * skin)
@@ -46,10 +55,23 @@ def build(x, y, h, skin, period, segments, concave, convex, cand, ncand):
     px[nf:] = pool[:, 0]
     py[nf:] = pool[:, 1]
     grid, start, order, xs, ys = sorted_cells(px, py, support + skin, period)
-    none = np.empty((0, 0))
+    wide, wide_off = np.empty(nf * MAX_CANDIDATES, dtype=np.int32), np.empty(nf + 1, np.int64)
+    strided_rows(nf, MAX_CANDIDATES, wide_off)
+    ncand = np.empty(nf, dtype=np.int64)
     most = pair_list(nf, px, py, h, grid, start, order, xs, ys, np.zeros(0, dtype=np.int8),
-                     np.zeros((0, 2)), np.zeros((0, 4)), cand, none, ncand, 0, support + skin)
-    return pool, most
+                     np.zeros((0, 2)), np.zeros((0, 4)), wide, np.empty(0, dtype=np.float32),
+                     ncand, wide_off, 0, support + skin)
+    off = np.zeros(nf + 1, dtype=np.int64)
+    if most > MAX_CANDIDATES:
+        return pool, np.empty(0, dtype=np.int32), off, most
+    for a in range(nf):
+        off[a + 1] = off[a] + ncand[a]
+    cand = np.empty(off[nf], dtype=np.int32)
+    for a in prange(nf):
+        w, o = wide_off[a], off[a]
+        for q in range(ncand[a]):
+            cand[o + q] = wide[w + q]
+    return pool, cand, off, most
 
 
 @njit(cache=True)
@@ -65,34 +87,39 @@ def moved_beyond(x, y, x_ref, y_ref, limit, period):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def pair_filter(nf, x, y, h, period, cand, ncand, near, anchor, rects, nbr, pf, count,
+def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, count, off,
                 scheme):
     """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
-    through an obstacle (tested once the row is found: ``drop_blocked``). Ghost candidates
-    index the pool's rows, which ``x, y`` hold (a gone image far away). Returns the largest
-    neighbour count."""
+    through an obstacle (tested once the row is found: ``drop_blocked``), in the rows of the
+    candidate list (``off`` is set to ``coff``: a pair is a candidate, so a row cannot
+    overflow; ``nbr`` and ``pf`` must hold ``coff[nf]`` entries). Ghost candidates index the
+    pool's rows, which ``x, y`` hold (a gone image far away). Returns the largest neighbour
+    count."""
     support2 = 4.0 * h * h
     inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
+    off[nf] = coff[nf]
     for a in prange(nf):
         xa, ya = x[a], y[a]
+        off[a] = coff[a]
+        row, cap = np.uint64(coff[a]), coff[a + 1] - coff[a]  # see ``forces.strided_rows``
         k = 0
-        for q in range(min(ncand[a], cand.shape[1])):  # past it: overflow, caller raises
-            ub = np.uint32(cand[a, q])  # unsigned: no negative-index wraparound per gather
+        for q in range(cap):
+            ub = np.uint32(cand[row + np.uint64(q)])  # unsigned: no wraparound per gather
             dx = min_image(xa - x[ub], period)
             dy = ya - y[ub]
             r2 = dx * dx + dy * dy
-            k = keep_pair(a, ub, r2, (r2 < support2) & (r2 > 0.0), k, nbr, pf, True)
+            k = keep_pair(ub, r2, (r2 < support2) & (r2 > 0.0), k, row, cap, nbr, pf, True)
         if scheme & OBSTACLES:
-            k = drop_blocked(a, k, near, anchor, rects, nbr, pf)
-        pair_weights(a, k, pf, inv_h, kfac)
+            k = drop_blocked(a, k, row, cap, near, anchor, rects, nbr, pf)
+        pair_weights(row, cap, k, pf, inv_h, kfac)
         count[a] = k
     return largest(count, nf)
 
 
 @njit(cache=True, parallel=True, inline="always")
-def neighbourhood_from_list(pool, cand, ncand, slot, x, y, u, v, rho, m, h, period, gx, gy,
+def neighbourhood_from_list(pool, cand, coff, slot, x, y, u, v, rho, m, h, period, gx, gy,
                             rho0, p0, c2, segments, concave, convex, rects, nbr, pf, count,
-                            scheme):
+                            off, scheme):
     """This step's ghosts (the pool's rows: ``ghosts.refresh_ghosts``), combined arrays
     (fluid first) and pair list from a Verlet list; returns them with the number of live
     ghosts and the largest neighbour count."""
@@ -100,6 +127,6 @@ def neighbourhood_from_list(pool, cand, ncand, slot, x, y, u, v, rho, m, h, peri
     gh, live = refresh_ghosts(pool, x, y, segments, concave, convex, support, slot)
     X, Y, U, V, R, P, M = with_ghosts(x, y, u, v, rho, m, gh, gx, gy, rho0, p0, c2)
     anchor, near = obstacle_anchors(x, y, gh, rects, support, scheme)
-    most = pair_filter(x.shape[0], X, Y, h, period, cand, ncand, near, anchor, rects, nbr, pf,
-                       count, scheme)
+    most = pair_filter(x.shape[0], X, Y, h, period, cand, coff, near, anchor, rects, nbr, pf,
+                       count, off, scheme)
     return gh, X, Y, U, V, R, P, M, live, most

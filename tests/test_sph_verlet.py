@@ -71,37 +71,40 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
     prm, h = s.prm, s.h
     skin = prm[st.SKIN] * h
     work_list, work_cells = st.work_arrays(len(x)), st.work_arrays(len(x))
-    cand, ncand = st.list_state(len(x))[4:6]
-    pool, most = verlet.build(x, y, h, skin, prm[st.PERIOD], segments, concave, convex, cand,
-                              ncand)
-    assert most <= cand.shape[1]
+    pool, cand, coff, most = verlet.build(x, y, h, skin, prm[st.PERIOD], segments, concave,
+                                          convex)
+    assert most <= verlet.MAX_CANDIDATES
+    assert coff[0] == 0 and np.all(np.diff(coff) >= 0) and coff[-1] == cand.shape[0]
     ang = rng.uniform(0, 2 * np.pi, len(x))
     r = 0.5 * skin * np.sqrt(rng.uniform(0, 1, len(x)))
     xm, ym = x + r * np.cos(ang), y + r * np.sin(ang)
-    count, nbr, pf = work_list[:3]
+    count, nbr, pf, off = *work_list[:3], work_list[11]
     slot = np.empty(pool.shape[0], dtype=np.int64)
     got = verlet.neighbourhood_from_list(
-        pool, cand, ncand, slot, xm, ym, u, v, rho, m, h, prm[st.PERIOD], prm[st.GX],
+        pool, cand, coff, slot, xm, ym, u, v, rho, m, h, prm[st.PERIOD], prm[st.GX],
         prm[st.GY], prm[st.RHO0], prm[st.P0], prm[st.C] ** 2, segments, concave, convex,
-        rects, nbr, pf, count, s.scheme)
+        rects, nbr, pf, count, off, s.scheme)
     want = st.fresh_pairs(xm, ym, u, v, rho, m, prm, segments, concave, convex, rects,
                           work_cells, s.scheme)
     nf, live = len(x), slot >= 0
     # the same ghosts, in the same order, the gone images of the pool apart
     np.testing.assert_array_equal(got[0][live], want[0])
     assert got[8] == want[0].shape[0]
-    count_c, nbr_c, pf_c = work_cells[:3]
+    count_c, nbr_c, pf_c, off_c = *work_cells[:3], work_cells[11]
     np.testing.assert_array_equal(count, count_c)
+    np.testing.assert_array_equal(off, coff)  # the pairs fill the candidates' rows
     # a ghost's index in the list is its pool row; in the fresh table, its compact row
     row_of = slot[np.maximum(nbr - nf, 0)]
     rows = np.where(nbr >= nf, np.where(row_of >= 0, nf + row_of, -1), nbr)
     cut = 0
     for a in range(len(x)):
         k = count[a]
-        assert np.all(rows[a, :k] >= 0)  # no gone image was paired
-        i, j = np.argsort(rows[a, :k]), np.argsort(nbr_c[a, :k])
-        np.testing.assert_array_equal(rows[a, :k][i], nbr_c[a, :k][j])
-        np.testing.assert_array_equal(pf[a, :k][i], pf_c[a, :k][j])
+        assert k <= coff[a + 1] - coff[a]
+        mine, theirs = slice(off[a], off[a] + k), slice(off_c[a], off_c[a] + k)
+        assert np.all(rows[mine] >= 0)  # no gone image was paired
+        i, j = np.argsort(rows[mine]), np.argsort(nbr_c[theirs])
+        np.testing.assert_array_equal(rows[mine][i], nbr_c[theirs][j])
+        np.testing.assert_array_equal(pf[mine][i], pf_c[theirs][j])
         near = np.hypot(xm[a] - got[1], ym[a] - got[2]) < 2 * h
         cut += int(near.sum()) - 1 - k
     assert cut > 0  # some pairs were seen through the obstacle, and cut by both
@@ -180,3 +183,11 @@ def test_an_interrupt_while_results_are_boxed_is_an_interrupt_and_drops_the_list
 def test_skin_out_of_range(skin):
     with pytest.raises(CaseError, match="neighbour_skin"):
         cases.get("slope20_h5", {"sph.neighbour_skin": skin})
+
+
+def test_advancing_past_the_end_stops_at_the_end():
+    """The step loop never passes the scene's t_end; asking for a later time returns there
+    (it used to call the loop again and again, each call taking no step)."""
+    s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.004})
+    s.advance_to(1.0, 10**6)
+    assert s.t == 0.004 and s.steps > 0
