@@ -25,6 +25,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from sph import OPENMP_ENV
+
 from .bench import PYSPH_DRIVER, run_child, say, sph_child, stats, warm_up
 
 G, H_COLUMN = 9.81, 2.0
@@ -54,7 +56,7 @@ def pysph_available(python: str) -> str | None:
 def pysph_run(python: str, dx: float, tf: float, threads: int) -> dict[str, Any]:
     """One PySPH run; ``threads`` > 1 uses the OpenMP build."""
     cmd = [python, str(PYSPH_DRIVER), "--dx", repr(dx), "--tf", repr(tf)]
-    env = {"OMP_NUM_THREADS": str(threads), "OMP_WAIT_POLICY": "PASSIVE"}  # as ours (sph/__init__)
+    env = {"OMP_NUM_THREADS": str(threads), **OPENMP_ENV}  # OpenMP waits as ours
     if threads > 1:
         cmd.append("--openmp")
     r = run_child(cmd, env=env, timeout=3600)
@@ -137,7 +139,9 @@ def bench_pysph(plan: Any, work: Path) -> dict[str, Any]:
             "scheme (PEC integrator, adaptive dt, Wendland quintic, 4 boundary layers), serial "
             "build on 1 thread, OpenMP build with OMP_NUM_THREADS=2 on 2; ours: `dambreak_water` "
             f"physics on that tank (`compare.bench_pysph.our_overrides`). PySPH python: "
-            f"`{plan.pysph_python}`; OMP_WAIT_POLICY=PASSIVE for both (sph/__init__.py). "
+            f"`{plan.pysph_python}`; "
+            + ", ".join(f"{k}={v}" for k, v in OPENMP_ENV.items())
+            + " for both (sph/__init__.py). "
             "CPU time: PySPH's of its solve, ours of the whole run (setup and output "
             "included), so our CPU figure exceeds our wall figure even on one thread.")
     return {"rows": rows, "ratios": ratios, "note": note}
