@@ -43,7 +43,8 @@ def build(x, y, h, skin, period, segments, concave, convex):
     list then shares the packed rows (a pair is a candidate), so the filter and every pass
     stream dense arrays. In rows of 96 candidates and 64 pairs (about 20 used), the filter
     cost twice as much per particle at 160k particles as at 2.5k (slope20_h5, explicit,
-    1 thread, in the first steps: 102 against 47 ns per fluid particle; 51 with rows of 24).
+    1 thread, in the first steps, Intel VM: 102 against 47 ns per fluid particle; 51 with
+    rows of 24; packed, 73 at 160k).
     """
     nf = x.shape[0]
     support = 2.0 * h
