@@ -162,8 +162,8 @@ def strided_rows(nf, width, off):
     The kernels index a flat list as ``np.uint64(off[a]) + np.uint64(q)``, q counted from 0:
     an index whose sign the compiler cannot see gets a negative-index wraparound test per
     access, which also kept ``pair_weights`` from vectorising (slope20_h5, 2.5k particles,
-    1 thread: the Verlet filter took 95 ns per fluid particle so, 59 with rows of a 2D
-    array).
+    1 thread, Intel VM: the Verlet filter took 95 ns per fluid particle so, 57 unsigned, 59
+    with the rows of a 2D array before).
     """
     for a in prange(nf + 1):
         off[a] = a * width
