@@ -10,7 +10,9 @@ implicit viscosity through "auto"), one run checked against two references nobod
   ones (a time integration that moved a result by a sizeable part of the SPH-VOF difference
   would not be an acceptable shortcut). The observables issue 5 names (front, depth at
   X1-X3, peak obstacle pressure) are gated; the others miss that rule where they are
-  ill-conditioned or noisy, and an xfail test records by how much.
+  ill-conditioned or noisy, and an xfail test records by how much. The gated ones are also
+  checked at the default dx = 6 mm, against an explicit run stored there
+  (``tests/data/slope20_h5_explicit_6mm/``), where issue 5 sets its time-to-solution target.
 - interFoam's stored reference, for the pressure of the settled pile. By then the flow behind
   the 5 cm wall is nearly at rest, so the window maximum is the quasi-static pile pressure,
   rho g h plus the yield stress's share: a quantity both codes must agree on whatever their
@@ -37,17 +39,38 @@ from sph.solver import Solver
 
 T_END = 10.0
 EXPLICIT = Path(__file__).parent / "data" / "slope20_h5_explicit_1cm"
+EXPLICIT_6MM = Path(__file__).parent / "data" / "slope20_h5_explicit_6mm"  # the default dx
 # what issue 5 asks the faster method to keep: front, depth at X1-X3, peak obstacle pressure
 ISSUE_FAMILIES = ("front.rel_l2", "depth.rms", "depth.peak", "pressure.peak_filtered")
 
 
-@pytest.fixture(scope="module")
-def flume_10s():
-    case = cases.get("slope20_h5", {"sph.dx": 0.01, "run.snapshot_interval": 0.0})
+def _run_10s(overrides: dict) -> tuple:
+    case = cases.get("slope20_h5", {"run.snapshot_interval": 0.0, **overrides})
     solver = Solver(scene_of(case), probes_of(case), case.sph.threads)
     res = solver.run()
     assert res.t == pytest.approx(T_END)
     return case, res, Series.from_rows(res.rows)
+
+
+@pytest.fixture(scope="module")
+def flume_10s():
+    return _run_10s({"sph.dx": 0.01})
+
+
+def _against(run: tuple, stored: Path):
+    """Every metric of a run against a stored explicit one, under [scheme] tolerances."""
+    case, _, series = run
+    return compare(series, read_csv(stored / "series.csv.gz"), case, load_tolerances("scheme"),
+                   labels=("implicit", "explicit"))
+
+
+def _assert_issue_metrics_pass(result) -> None:
+    named = [m for m in result.metrics if m.family in ISSUE_FAMILIES]
+    assert {m.family for m in named} == set(ISSUE_FAMILIES)
+    assert all(m.verdict in ("pass", "fail") for m in named)
+    assert all(m.verdict == "pass" for m in named), [
+        (m.name, m.value, m.reference, m.diff, m.tolerance) for m in named
+        if m.verdict != "pass"]
 
 
 @pytest.mark.slow
@@ -64,9 +87,7 @@ def test_residual_window_pressure_matches_interfoam(flume_10s):
 @pytest.fixture(scope="module")
 def against_explicit(flume_10s):
     """Every metric of the run against the stored explicit one (read and computed once)."""
-    case, _, run = flume_10s
-    ref = read_csv(EXPLICIT / "series.csv.gz")
-    return compare(run, ref, case, load_tolerances("scheme"), labels=("implicit", "explicit"))
+    return _against(flume_10s, EXPLICIT)
 
 
 @pytest.mark.slow
@@ -83,12 +104,21 @@ def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explici
     """The observables issue 5 names: front, depth at X1-X3, peak obstacle pressure.
     Measured (dx = 1 cm, 10 s): front L2 0.58 %, depth RMS 2.8-3.9 % and peaks 0.3-3.2 % at
     X1-X3, filtered window peak 5.1 %."""
-    named = [m for m in against_explicit.metrics if m.family in ISSUE_FAMILIES]
-    assert {m.family for m in named} == set(ISSUE_FAMILIES)
-    assert all(m.verdict in ("pass", "fail") for m in named)
-    assert all(m.verdict == "pass" for m in named), [
-        (m.name, m.value, m.reference, m.diff, m.tolerance) for m in named
-        if m.verdict != "pass"]
+    _assert_issue_metrics_pass(against_explicit)
+
+
+@pytest.mark.slow
+def test_at_the_default_resolution_too():
+    """The same at dx = 6 mm, the resolution of issue 5's 10 s time-to-solution target, against
+    the explicit run stored there (753 thousand steps, 752 thousand viscous-bound; this run's
+    114 thousand are acoustic-bound). Measured: front L2 0.20 %, depth RMS 1.9 / 2.0 / 1.6 %
+    and peaks 1.1 / 2.1 / 0.5 % at X1-X3, filtered window peak 5.0 % (tolerance 6 %)."""
+    run = _run_10s({})
+    stored = read_json(EXPLICIT_6MM / "run.json")
+    assert stored["dx"] == run[0].sph.dx  # the default resolution, as stored
+    assert stored["limit_steps"]["viscous"] > 0.9 * stored["steps"]
+    assert run[1].limit_steps["acoustic"] > 0.9 * run[1].steps
+    _assert_issue_metrics_pass(_against(run, EXPLICIT_6MM))
 
 
 @pytest.mark.slow
