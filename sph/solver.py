@@ -128,6 +128,9 @@ class Solver:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self.work = self._work_arrays()
+        if self.lists[4].ndim != 1:  # a checkpoint from before the packed candidate list
+            fresh = st.list_state(len(self.x))
+            self.lists = (*fresh[:6], *self.lists[6:])  # built again at the next step
 
     def _work_arrays(self) -> tuple:
         """The step loop's work arrays for the current number of particles."""

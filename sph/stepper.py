@@ -77,9 +77,9 @@ LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in `
 
 def work_arrays(nf: int) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
-    pair list (count, nbr, (dW/dr)/r: flat, with row starts ``off``, the last array), d rho/dt, viscosity, velocity gradient,
-    accelerations, the implicit system (columns, weights, diagonal). Each step rewrites them
-    before it reads them.
+    pair list (count, nbr, (dW/dr)/r: flat, with row starts ``off``, the last array),
+    d rho/dt, viscosity, velocity gradient, accelerations, the implicit system (columns,
+    weights, diagonal). Each step rewrites them before it reads them.
 
     The kernel factors and the implicit weights are float32: every pass reads them, and in
     float64 they outgrow the L2 cache at a few thousand particles (slope20_h5, dx = 6 mm,
@@ -178,8 +178,8 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
     nt = n if scheme & STRESS else 0
     txx, txy, tyy = np.zeros(nt), np.zeros(nt), np.zeros(nt)
     mu_big = continuity_and_gradient(nf, X, Y, prm[PERIOD], U, V, US, VS, R, M, rheo, count,
-                                     nbr, pf, off, prm[DELTA] * prm[H] * prm[C], prm[ETA2], drho,
-                                     grad, mu, txx, txy, tyy, scheme)
+                                     nbr, pf, off, prm[DELTA] * prm[H] * prm[C], prm[ETA2],
+                                     drho, grad, mu, txx, txy, tyy, scheme)
     if acc[DT_LAST] > 0.0:
         update_density(rho, rho_acc, drho, prm, cnt, acc)
         c2 = prm[C] * prm[C]

@@ -4,6 +4,8 @@ skin is the run with the list rebuilt at every step up to rounding, however it i
 calls."""
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -191,3 +193,20 @@ def test_advancing_past_the_end_stops_at_the_end():
     s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.004})
     s.advance_to(1.0, 10**6)
     assert s.t == 0.004 and s.steps > 0
+
+
+def test_a_checkpoint_with_the_old_candidate_rows_resumes_with_a_fresh_list():
+    """Checkpoints made before the candidate list was packed hold it as rows (nf x 96) with
+    counts: unpickled, the solver drops that list and builds one at its next step."""
+    s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.05})
+    s.advance_to(1.0, 3)
+    nf = len(s.x)
+    old = (*s.lists[:4], np.zeros((nf, 96), dtype=np.int32), np.zeros(nf, dtype=np.int64),
+           *s.lists[6:])
+    s.lists = old
+    back = pickle.loads(pickle.dumps(s))
+    assert back.lists[4].ndim == 1 and len(back.lists[2]) == 0
+    np.testing.assert_array_equal(back.lists[6], s.lists[6])  # the solve's start is kept
+    built = back.cnt[st.REBUILDS]
+    back.advance_to(1.0, 2)
+    assert back.steps == s.steps + 2 and back.cnt[st.REBUILDS] == built + 1
