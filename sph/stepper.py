@@ -77,9 +77,10 @@ LIMITS = ("acoustic", "force", "viscous")  # names of the time-step limits, in `
 
 def work_arrays(nf: int) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
-    pair list (count, nbr, (dW/dr)/r: flat, with row starts ``off``, the last array),
-    d rho/dt, viscosity, velocity gradient, accelerations, the implicit system (columns,
-    weights, diagonal). Each step rewrites them before it reads them.
+    pair list (count, nbr, (dW/dr)/r: flat, in rows whose starts come with the list: the Verlet
+    candidates' or ``fresh_pairs``'), d rho/dt, viscosity, velocity gradient, accelerations,
+    the implicit system (columns, weights, diagonal; in the pairs' rows). Each step rewrites
+    them before it reads them.
 
     The kernel factors and the implicit weights are float32: every pass reads them, and in
     float64 they outgrow the L2 cache at a few thousand particles (slope20_h5, dx = 6 mm,
@@ -93,8 +94,7 @@ def work_arrays(nf: int) -> tuple:
     return (np.zeros(nf, dtype=np.int64), np.zeros(cap, dtype=np.int32),
             np.zeros(cap, dtype=f32),
             np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)), np.zeros(nf), np.zeros(nf),
-            np.zeros(cap, dtype=np.int32), np.zeros(cap, dtype=f32), np.zeros(nf),
-            np.zeros(nf + 1, dtype=np.int64))
+            np.zeros(cap, dtype=np.int32), np.zeros(cap, dtype=f32), np.zeros(nf))
 
 
 def list_state(nf: int) -> tuple:
@@ -149,26 +149,28 @@ def update_density(rho, rho_acc, drho, prm, cnt, acc):
 
 @njit(cache=True, parallel=True, inline="always")
 def fresh_pairs(x, y, u, v, rho, m, prm, segments, concave, convex, rects, work, scheme):
-    """Step 1 from scratch: ghosts, cells, combined arrays and the pair list."""
+    """Step 1 from scratch: ghosts, cells, combined arrays and the pair list, in rows of
+    ``MAX_PAIRS`` (their starts returned last)."""
     gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near = neighbourhood(
         x, y, u, v, rho, m, prm, segments, concave, convex, rects, scheme)
     count, nbr, pf = work[:3]
-    off = work[11]
+    off = np.empty(x.shape[0] + 1, dtype=np.int64)
     strided_rows(x.shape[0], MAX_PAIRS, off)
     most = pair_list(x.shape[0], X, Y, prm[H], grid, start, order, xs, ys, near, anchor, rects,
                      nbr, pf, count, off, scheme)
-    return gh, X, Y, U, V, R, P, M, grid, start, order, most
+    return gh, X, Y, U, V, R, P, M, grid, start, order, most, off
 
 
 @njit(cache=True, parallel=True, inline="always")
-def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, work, scheme):
-    """Step 2 on the step's pair list: pass 1, density update; fresh pressures of all
-    particles, the viscosity of all (ghosts: their parent's) and the stresses."""
+def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, work, off,
+          scheme):
+    """Step 2 on the step's pair list (rows starting at ``off``): pass 1, density update;
+    fresh pressures of all particles, the viscosity of all (ghosts: their parent's) and the
+    stresses."""
     if most > MAX_PAIRS:
         raise RuntimeError("a particle has more neighbours than the pair list holds "
                            "(compressed far beyond the weakly compressible range)")
     count, nbr, pf, drho, mu, grad = work[:6]
-    off = work[11]
     nf, n = x.shape[0], X.shape[0]
     if scheme & SPLIT:  # ghosts' free-slip image for continuity and artificial viscosity
         US, VS = U.copy(), V.copy()
@@ -205,10 +207,11 @@ def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex,
     """Steps 1-2 on their own, for probes between calls of ``run_steps`` (the pending density
     update is applied, and the next step then skips it). Not specialised (one compile for
     every scene: it runs once per probe interval, not per step)."""
-    gh, X, Y, U, V, R, P, M, grid, start, order, most = fresh_pairs(
+    gh, X, Y, U, V, R, P, M, grid, start, order, most, off = fresh_pairs(
         x, y, u, v, rho, m, prm, segments, concave, convex, rects, work, scheme)
     mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
-                                                  rho_acc, prm, rheo, cnt, acc, work, scheme)
+                                                  rho_acc, prm, rheo, cnt, acc, work, off,
+                                                  scheme)
     return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS
 
 
@@ -294,12 +297,12 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, u, v, du, dv):
+def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
     """Backward-Euler viscous correction of (u, v) in place, started from the last two
-    steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``); returns the solver
-    iterations."""
+    steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``), the system in the pair
+    list's rows (starting at ``off``); returns the solver iterations."""
     count, nbr, pf = work[:3]
-    col, cf, diag, off = work[8:12]
+    col, cf, diag = work[8:11]
     viscous_system(nf, X, Y, prm[PERIOD], R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pf, off,
                    col, cf, diag)
     u_star, v_star = u.copy(), v.copy()
@@ -328,7 +331,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     ng_last = 0
     implicit = (scheme & IMPLICIT) != 0
     count, nbr, pf = work[:3]
-    dudt, dvdt, pair_off = work[6], work[7], work[11]
+    dudt, dvdt = work[6], work[7]
     pool, slot, x_ref, y_ref, cand, cand_off, du_last, dv_last = lists
     skin = prm[SKIN] * prm[H]
     for _step in range(max_steps):
@@ -348,17 +351,19 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         gh, X, Y, U, V, R, P, M, ng_live, most = neighbourhood_from_list(
             pool, cand, cand_off, slot, x, y, u, v, rho, m, prm[H], prm[PERIOD], prm[GX],
             prm[GY], prm[RHO0], prm[P0], prm[C] * prm[C], segments, concave, convex, rects,
-            nbr, pf, count, pair_off, scheme)
+            nbr, pf, count, scheme)
+        # the pairs fill their particles' candidate rows: cand_off is the pair list's too
         mu_all, txx, txy, tyy, mu_big, US, VS = rates(gh, X, Y, U, V, R, P, M, most, x, rho,
-                                                      rho_acc, prm, rheo, cnt, acc, work, scheme)
+                                                      rho_acc, prm, rheo, cnt, acc, work,
+                                                      cand_off, scheme)
         ng_last = ng_live  # the ghost arrays also hold the pool's gone images
         n_all = nf + ng_live
         if scheme & WINDOW:  # the literal test keeps the probe out of the other variants
             if sample:
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], win, wbuf)
         momentum(nf, X, Y, prm[PERIOD], U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C],
-                 prm[ALPHA], prm[ETA2], prm[GX], prm[GY], count, nbr, pf, pair_off, mu_all, dudt,
-                 dvdt, scheme)
+                 prm[ALPHA], prm[ETA2], prm[GX], prm[GY], count, nbr, pf, cand_off, mu_all,
+                 dudt, dvdt, scheme)
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
@@ -377,8 +382,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
-            n_its = viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, u, v, du_last,
-                                  dv_last)
+            n_its = viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, cand_off, u, v,
+                                  du_last, dv_last)
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1

@@ -88,20 +88,17 @@ def moved_beyond(x, y, x_ref, y_ref, limit, period):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, count, off,
-                scheme):
+def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, count, scheme):
     """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
     through an obstacle (tested once the row is found: ``drop_blocked``), in the rows of the
-    candidate list (``off`` is set to ``coff``: a pair is a candidate, so a row cannot
-    overflow; ``nbr`` and ``pf`` must hold ``coff[nf]`` entries). Ghost candidates index the
-    pool's rows, which ``x, y`` hold (a gone image far away). Returns the largest neighbour
-    count."""
+    candidate list, which the passes then read through ``coff`` (a pair is a candidate, so a
+    row cannot overflow; ``nbr`` and ``pf`` must hold ``coff[nf]`` entries). Ghost
+    candidates index the pool's rows, which ``x, y`` hold (a gone image far away). Returns
+    the largest neighbour count."""
     support2 = 4.0 * h * h
     inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
-    off[nf] = coff[nf]
     for a in prange(nf):
         xa, ya = x[a], y[a]
-        off[a] = coff[a]
         row, cap = np.uint64(coff[a]), coff[a + 1] - coff[a]  # see ``forces.strided_rows``
         k = 0
         for q in range(cap):
@@ -120,7 +117,7 @@ def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, c
 @njit(cache=True, parallel=True, inline="always")
 def neighbourhood_from_list(pool, cand, coff, slot, x, y, u, v, rho, m, h, period, gx, gy,
                             rho0, p0, c2, segments, concave, convex, rects, nbr, pf, count,
-                            off, scheme):
+                            scheme):
     """This step's ghosts (the pool's rows: ``ghosts.refresh_ghosts``), combined arrays
     (fluid first) and pair list from a Verlet list; returns them with the number of live
     ghosts and the largest neighbour count."""
@@ -129,5 +126,5 @@ def neighbourhood_from_list(pool, cand, coff, slot, x, y, u, v, rho, m, h, perio
     X, Y, U, V, R, P, M = with_ghosts(x, y, u, v, rho, m, gh, gx, gy, rho0, p0, c2)
     anchor, near = obstacle_anchors(x, y, gh, rects, support, scheme)
     most = pair_filter(x.shape[0], X, Y, h, period, cand, coff, near, anchor, rects, nbr, pf,
-                       count, off, scheme)
+                       count, scheme)
     return gh, X, Y, U, V, R, P, M, live, most

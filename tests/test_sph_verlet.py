@@ -14,6 +14,7 @@ from compare.case import CaseError
 from compare.sph_adapter import probes_of, scene_of
 from sph import stepper as st
 from sph import verlet
+from sph.forces import MAX_PAIRS
 from sph.ghosts import ghost_table, make_ghosts, refresh_ghosts
 from sph.solver import Solver
 
@@ -80,21 +81,22 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
     ang = rng.uniform(0, 2 * np.pi, len(x))
     r = 0.5 * skin * np.sqrt(rng.uniform(0, 1, len(x)))
     xm, ym = x + r * np.cos(ang), y + r * np.sin(ang)
-    count, nbr, pf, off = *work_list[:3], work_list[11]
+    count, nbr, pf = work_list[:3]
     slot = np.empty(pool.shape[0], dtype=np.int64)
     got = verlet.neighbourhood_from_list(
         pool, cand, coff, slot, xm, ym, u, v, rho, m, h, prm[st.PERIOD], prm[st.GX],
         prm[st.GY], prm[st.RHO0], prm[st.P0], prm[st.C] ** 2, segments, concave, convex,
-        rects, nbr, pf, count, off, s.scheme)
+        rects, nbr, pf, count, s.scheme)
     want = st.fresh_pairs(xm, ym, u, v, rho, m, prm, segments, concave, convex, rects,
                           work_cells, s.scheme)
     nf, live = len(x), slot >= 0
     # the same ghosts, in the same order, the gone images of the pool apart
     np.testing.assert_array_equal(got[0][live], want[0])
     assert got[8] == want[0].shape[0]
-    count_c, nbr_c, pf_c, off_c = *work_cells[:3], work_cells[11]
+    count_c, nbr_c, pf_c = work_cells[:3]
+    off_c = want[-1]
     np.testing.assert_array_equal(count, count_c)
-    np.testing.assert_array_equal(off, coff)  # the pairs fill the candidates' rows
+    np.testing.assert_array_equal(off_c, np.arange(len(x) + 1) * MAX_PAIRS)
     # a ghost's index in the list is its pool row; in the fresh table, its compact row
     row_of = slot[np.maximum(nbr - nf, 0)]
     rows = np.where(nbr >= nf, np.where(row_of >= 0, nf + row_of, -1), nbr)
@@ -102,7 +104,8 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
     for a in range(len(x)):
         k = count[a]
         assert k <= coff[a + 1] - coff[a]
-        mine, theirs = slice(off[a], off[a] + k), slice(off_c[a], off_c[a] + k)
+        # the pairs fill the candidates' rows
+        mine, theirs = slice(coff[a], coff[a] + k), slice(off_c[a], off_c[a] + k)
         assert np.all(rows[mine] >= 0)  # no gone image was paired
         i, j = np.argsort(rows[mine]), np.argsort(nbr_c[theirs])
         np.testing.assert_array_equal(rows[mine][i], nbr_c[theirs][j])
