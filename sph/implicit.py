@@ -10,7 +10,9 @@ after the explicit part of the step, u*, is corrected by solving
 
 (backward Euler in the viscous term, viscosity lagged at the start of the step). A ghost's
 velocity is its parent's times the ghost's sign (-u for a no-slip mirror), so the unknowns are
-the fluid velocities only. The matrix is symmetric positive definite; it is solved by
+the fluid velocities only. The matrix is positive definite and symmetric but for the
+couplings through ghosts, which take the ghost's density (its parent's, extrapolated
+hydrostatically: within 2 g h / c^2 relative); it is solved by
 conjugate gradients with a Jacobi preconditioner (Saad 2003, ch. 9), started from u*; the two
 velocity components share the matrix, so they are iterated together.
 """
@@ -24,11 +26,18 @@ from .neighbours import min_image
 
 @njit(cache=True, parallel=True, inline="always")
 def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, pf, off, col,
-                   coef, diag):
+                   coef, diag, bu, bv, xu, xv, ru, rv):
     """Fill, for each fluid particle a, its row of ``col`` (fluid indices, then -1 if the row
     is not full), the off-diagonal weights ``coef`` (dt |k_ab| s_b) and ``diag``
     (1 + dt sum |k_ab|, own mirror folded in), from the step's pair list (see
-    ``forces.pair_list``), in its rows: row a is ``off[a]:off[a + 1]``."""
+    ``forces.pair_list``), in its rows: row a is ``off[a]:off[a + 1]``; and the residual
+    (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
+
+    The residual is taken from each row just written, while it is in cache: as a pass of its
+    own (``_apply2``) it read the whole matrix once more per step, and most steps of the flume
+    take one or two CG iterations. Its sums run in ``_apply2``'s order, so the residual is the
+    same to the bit.
+    """
     for a in prange(nf):
         xa, ya, ra = x[a], y[a], rho[a]
         d = 1.0
@@ -56,6 +65,13 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
         diag[a] = d
         if k < off[a + 1] - off[a]:
             col[row + np.uint64(k)] = -1
+        su, sv = d * xu[a], d * xv[a]
+        for q in range(k):
+            cw = coef[row + np.uint64(q)]
+            uj = np.uint32(col[row + np.uint64(q)])
+            su -= cw * xu[uj]
+            sv -= cw * xv[uj]
+        ru[a], rv[a] = bu[a] - su, bv[a] - sv
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -84,34 +100,35 @@ def _apply2(off, col, coef, diag, xu, xv, ou, ov):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _pcg2(off, col, coef, diag, bu, bv, xu, xv, tol, max_iter):
-    """Jacobi-preconditioned conjugate gradients for A xu = bu and A xv = bv together.
+def _pcg2(off, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
+    """Jacobi-preconditioned conjugate gradients for A xu = bu and A xv = bv together, from the
+    start (xu, xv) and its residual (ru, rv) = b - A x (``viscous_system``); both updated.
 
     Two independent CG recurrences (each its own alpha and beta) share every matrix pass and
-    parallel loop. A is symmetric positive definite: the pair weights are symmetric, and a
-    ghost's weight equals that of the mirror pair. Stops when every residual of both, scaled
-    by its diagonal, is below ``tol``; a component that has converged is frozen (its step
-    length set to zero). Returns the iterations.
+    parallel loop. A is positive definite and symmetric up to the ghosts' densities (a ghost's
+    weight is that of the mirror pair but for them: 3e-5 relative at most on the flume at
+    dx = 1 cm, ``tests/test_sph_implicit.py``), close enough for CG. Stops when every residual of both, scaled
+    by its diagonal, is below ``tol``, tested as soon as the residuals are updated (a search
+    direction made after the last update would not be used); a component that has converged
+    is frozen (its step length set to zero). Returns the iterations.
     """
-    n = bu.shape[0]
-    ru, zu, pu, qu = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    rv, zv, pv, qv = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    _apply2(off, col, coef, diag, xu, xv, qu, qv)
+    n = ru.shape[0]
+    zu, pu, qu = np.empty(n), np.empty(n), np.empty(n)
+    zv, pv, qv = np.empty(n), np.empty(n), np.empty(n)
     rzu = 0.0
     rzv = 0.0
     wu = 0.0
     wv = 0.0
     for a in prange(n):
-        ru[a], rv[a] = bu[a] - qu[a], bv[a] - qv[a]
         zu[a], zv[a] = ru[a] / diag[a], rv[a] / diag[a]
         pu[a], pv[a] = zu[a], zv[a]
         rzu += ru[a] * zu[a]
         rzv += rv[a] * zv[a]
         wu = max(wu, abs(zu[a]))
         wv = max(wv, abs(zv[a]))
+    if wu < tol and wv < tol:
+        return 0
     for it in range(max_iter):
-        if wu < tol and wv < tol:
-            return it
         pqu, pqv = _apply2(off, col, coef, diag, pu, pv, qu, qv)
         au = rzu / pqu if wu >= tol and pqu > 0.0 else 0.0
         av = rzv / pqv if wv >= tol and pqv > 0.0 else 0.0
@@ -129,6 +146,8 @@ def _pcg2(off, col, coef, diag, bu, bv, xu, xv, tol, max_iter):
             rzv_new += rv[a] * zv[a]
             wu = max(wu, abs(zu[a]))
             wv = max(wv, abs(zv[a]))
+        if wu < tol and wv < tol:
+            return it + 1
         bu_ = rzu_new / rzu if au != 0.0 and rzu > 0.0 else 0.0
         bv_ = rzv_new / rzv if av != 0.0 and rzv > 0.0 else 0.0
         rzu, rzv = rzu_new, rzv_new
@@ -139,21 +158,30 @@ def _pcg2(off, col, coef, diag, bu, bv, xu, xv, tol, max_iter):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def solve(u_star, v_star, off, col, coef, diag, u, v, tol, max_iter, du, dv):
-    """Solve the viscous system for (u, v) from (u*, v*); the tolerance is relative to the
-    largest speed. Returns the iterations (both components together).
-
-    CG starts from u* plus the correction u - u* extrapolated from the last two steps',
-    2 du[0] - du[1] (rows of ``du``, ``dv``: the last step's, the one before; zeros at the
-    start), which are then shifted to hold this step's: the correction varies smoothly from
-    one step to the next, so the start is closer than u* alone or u* + du[0].
-    """
+def start(u, v, du, dv, u_star, v_star):
+    """CG's start, in place of (u, v) = (u*, v*) (kept in ``u_star``, ``v_star``): u* plus the
+    correction u - u* extrapolated from the last two steps', 2 du[0] - du[1] (rows of ``du``,
+    ``dv``: the last step's, the one before; zeros at the start). The correction varies
+    smoothly from one step to the next, so the start is closer than u* alone or u* + du[0].
+    Returns the largest speed of u* (the solve's tolerance is taken relative to it)."""
     scale = 1e-12
-    for a in range(u_star.shape[0]):
-        u[a] = u_star[a] + 2.0 * du[0, a] - du[1, a]
-        v[a] = v_star[a] + 2.0 * dv[0, a] - dv[1, a]
-        scale = max(scale, abs(u_star[a]), abs(v_star[a]))
-    its = _pcg2(off, col, coef, diag, u_star, v_star, u, v, tol * scale, max_iter)
+    for a in prange(u.shape[0]):
+        us, vs = u[a], v[a]
+        u_star[a], v_star[a] = us, vs
+        u[a] = us + 2.0 * du[0, a] - du[1, a]
+        v[a] = vs + 2.0 * dv[0, a] - dv[1, a]
+        scale = max(scale, max(abs(us), abs(vs)))  # a prange reduction takes two arguments
+    return scale
+
+
+@njit(cache=True, parallel=True, inline="always")
+def solve(u_star, v_star, off, col, coef, diag, u, v, ru, rv, tol, max_iter, du, dv):
+    """Solve the viscous system for (u, v) from (u*, v*), started from ``start``'s (u, v),
+    whose residual is (ru, rv), to the absolute tolerance ``tol``. Returns the iterations (both
+    components together); the corrections ``du``, ``dv`` are then shifted to hold this
+    step's first.
+    """
+    its = _pcg2(off, col, coef, diag, ru, rv, u, v, tol, max_iter)
     for a in prange(u_star.shape[0]):
         du[1, a], dv[1, a] = du[0, a], dv[0, a]
         du[0, a], dv[0, a] = u[a] - u_star[a], v[a] - v_star[a]

@@ -48,7 +48,7 @@ from .forces import (MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anch
                      strided_rows)
 from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
                      with_ghosts)
-from .implicit import solve, viscous_system
+from .implicit import solve, start, viscous_system
 from .neighbours import sorted_cells
 from .probes import window_sample
 from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
@@ -303,10 +303,12 @@ def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
     list's rows (starting at ``off``); returns the solver iterations."""
     count, nbr, pf = work[:3]
     col, cf, diag = work[8:11]
+    u_star, v_star, ru, rv = np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf)
+    scale = start(u, v, du, dv, u_star, v_star)
     viscous_system(nf, X, Y, prm[PERIOD], R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pf, off,
-                   col, cf, diag)
-    u_star, v_star = u.copy(), v.copy()
-    return solve(u_star, v_star, off, col, cf, diag, u, v, SOLVE_TOL, SOLVE_MAX, du, dv)
+                   col, cf, diag, u_star, v_star, u, v, ru, rv)
+    return solve(u_star, v_star, off, col, cf, diag, u, v, ru, rv, SOLVE_TOL * scale,
+                 SOLVE_MAX, du, dv)
 
 
 @njit(cache=True, parallel=True)
