@@ -13,8 +13,9 @@ velocity is its parent's times the ghost's sign (-u for a no-slip mirror), so th
 the fluid velocities only. The matrix is positive definite and symmetric but for the
 couplings through ghosts, which take the ghost's density (its parent's, extrapolated
 hydrostatically: within 2 g h / c^2 relative); it is solved by
-conjugate gradients with a Jacobi preconditioner (Saad 2003, ch. 9), started from u*; the two
-velocity components share the matrix, so they are iterated together.
+conjugate gradients with a Jacobi preconditioner (Saad 2003, ch. 9), started from u* plus
+the correction extrapolated from the last two steps (``start``); the two velocity components
+share the matrix, so they are iterated together.
 """
 from __future__ import annotations
 
@@ -107,10 +108,10 @@ def _pcg2(off, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     Two independent CG recurrences (each its own alpha and beta) share every matrix pass and
     parallel loop. A is positive definite and symmetric up to the ghosts' densities (a ghost's
     weight is that of the mirror pair but for them: 3e-5 relative at most on the flume at
-    dx = 1 cm, ``tests/test_sph_implicit.py``), close enough for CG. Stops when every residual of both, scaled
-    by its diagonal, is below ``tol``, tested as soon as the residuals are updated (a search
-    direction made after the last update would not be used); a component that has converged
-    is frozen (its step length set to zero). Returns the iterations.
+    dx = 1 cm, ``tests/test_sph_implicit.py``), close enough for CG. Stops when every residual
+    of both, scaled by its diagonal, is below ``tol``, tested as soon as the residuals are
+    updated (a search direction made after the last update would not be used); a component
+    that has converged is frozen (its step length set to zero). Returns the iterations.
     """
     n = ru.shape[0]
     zu, pu, qu = np.empty(n), np.empty(n), np.empty(n)
@@ -159,10 +160,11 @@ def _pcg2(off, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
 
 @njit(cache=True, parallel=True, inline="always")
 def start(u, v, du, dv, u_star, v_star):
-    """CG's start, in place of (u, v) = (u*, v*) (kept in ``u_star``, ``v_star``): u* plus the
-    correction u - u* extrapolated from the last two steps', 2 du[0] - du[1] (rows of ``du``,
-    ``dv``: the last step's, the one before; zeros at the start). The correction varies
-    smoothly from one step to the next, so the start is closer than u* alone or u* + du[0].
+    """Write CG's start into (u, v), which hold u* on entry (copied to ``u_star``, ``v_star``):
+    u* plus the correction u - u* extrapolated from the last two steps', 2 du[0] - du[1]
+    (rows of ``du``, ``dv``: the last step's, the one before; zeros at the start). The
+    correction varies smoothly from one step to the next, so the start is closer than u* alone
+    or u* + du[0].
     Returns the largest speed of u* (the solve's tolerance is taken relative to it)."""
     scale = 1e-12
     for a in prange(u.shape[0]):
