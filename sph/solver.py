@@ -23,16 +23,31 @@ from .scene import Scene
 CHUNK = 2000  # steps per compiled call between progress checks
 
 
+def _interrupt_behind(e: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt that ``e`` was raised from, directly or through other exceptions."""
+    seen: set[int] = set()
+    cause: BaseException | None = e
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return None
+
+
 def _call(kernel: Callable, *args):
     """Call a compiled kernel. A Python signal handler that raises (SIGTERM made a
     KeyboardInterrupt by ``compare``, or Ctrl-C) can run while the kernel's returned arrays are
-    boxed, after its steps are done: CPython then raises a SystemError caused by the
-    interrupt. It is the interrupt that the caller handles, so it is raised as such."""
+    boxed, after its steps are done (boxing calls numba's ``_numba_unpickle``, Python code):
+    CPython then raises a SystemError caused by the interrupt, or by one SystemError per
+    boxing call still running, the first of them caused by it. It is the interrupt that the
+    caller handles, so it is raised as such."""
     try:
         return kernel(*args)
     except SystemError as e:
-        if isinstance(e.__cause__, KeyboardInterrupt):
-            raise e.__cause__ from None
+        interrupt = _interrupt_behind(e)
+        if interrupt is not None:
+            raise interrupt from None
         raise
 
 

@@ -159,19 +159,23 @@ def test_how_a_run_is_cut_into_calls_changes_no_bit():
     assert many.cnt[st.REBUILDS] == built + 1
 
 
-def test_an_interrupt_while_results_are_boxed_is_an_interrupt_and_drops_the_list():
+@pytest.mark.parametrize("depth", [1, 3])
+def test_an_interrupt_while_results_are_boxed_is_an_interrupt_and_drops_the_list(depth):
     """A signal handler that raises while the step loop's returned arrays are boxed reaches
-    Python as a SystemError caused by the interrupt (seen under SIGTERM in test_kill.py): the
+    Python as a SystemError caused by the interrupt, or (depth 3, seen under SIGTERM in
+    test_kill.py) by a chain of SystemErrors, one per boxing call, the first caused by it: the
     solver raises the interrupt, and builds its list afresh at the next step, since the one the
     call built went with its results."""
     s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.05})
     s.advance_to(1.0, 3)
     assert len(s.lists[2]) == len(s.x)  # a list to keep
 
-    def boxed_while_interrupted(*args):
+    def boxed_while_interrupted(*args, level=depth):
         try:
-            raise KeyboardInterrupt
-        except KeyboardInterrupt as e:
+            if level == 1:
+                raise KeyboardInterrupt
+            boxed_while_interrupted(level=level - 1)
+        except (KeyboardInterrupt, SystemError) as e:
             raise SystemError("returned a result with an exception set") from e
 
     s.kernels = (boxed_while_interrupted, *s.kernels[1:])
@@ -182,6 +186,21 @@ def test_an_interrupt_while_results_are_boxed_is_an_interrupt_and_drops_the_list
     built = s.cnt[st.REBUILDS]
     s.advance_to(1.0, 1)
     assert s.cnt[st.REBUILDS] == built + 1
+
+
+def test_a_system_error_without_an_interrupt_behind_it_stays_one():
+    s = _solver("slope20_h5", {"sph.dx": 0.02, "run.t_end": 0.05})
+
+    def fails(*args):
+        try:
+            raise ValueError("not an interrupt")
+        except ValueError as e:
+            raise SystemError("returned a result with an exception set") from e
+
+    s.load_kernels()
+    s.kernels = (fails, *s.kernels[1:])
+    with pytest.raises(SystemError):
+        s.advance_to(1.0, 3)
 
 
 @pytest.mark.parametrize("skin", [-0.1, 1.5])
