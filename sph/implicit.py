@@ -12,10 +12,10 @@ after the explicit part of the step, u*, is corrected by solving
 velocity is its parent's times the ghost's sign (-u for a no-slip mirror), so the unknowns are
 the fluid velocities only. The matrix is positive definite and symmetric but for the
 couplings through ghosts, which take the ghost's density (its parent's, extrapolated
-hydrostatically: within 2 g h / c^2 relative); it is solved by
-conjugate gradients with a Jacobi preconditioner (Saad 2003, ch. 9), started from u* plus
-the correction extrapolated from the last two steps (``start``); the two velocity components
-share the matrix, so they are iterated together.
+hydrostatically: within 2 g h / c^2 relative). It is solved by conjugate gradients with a
+Jacobi preconditioner (Saad 2003, ch. 9), started from u* plus the correction extrapolated
+from the last two steps (``start``); the two velocity components share the matrix, so they
+are iterated together.
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
 
     The residual is taken from each row just written, while it is in cache: as a pass of its
     own (``_apply2``) it read the whole matrix once more per step, and most steps of the flume
-    take one or two CG iterations. Its sums run in ``_apply2``'s order, so the residual is the
+    take one or two CG iterations. Both sum through ``_row_times``, so the residual is the
     same to the bit.
     """
     for a in prange(nf):
@@ -66,13 +66,25 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
         diag[a] = d
         if k < off[a + 1] - off[a]:
             col[row + np.uint64(k)] = -1
-        su, sv = d * xu[a], d * xv[a]
-        for q in range(k):
-            cw = coef[row + np.uint64(q)]
-            uj = np.uint32(col[row + np.uint64(q)])
-            su -= cw * xu[uj]
-            sv -= cw * xv[uj]
+        su, sv = _row_times(a, row, k, col, coef, d, xu, xv)
         ru[a], rv[a] = bu[a] - su, bv[a] - sv
+
+
+@njit(cache=True, inline="always")
+def _row_times(a, row, width, col, coef, da, xu, xv):
+    """Row a of A times (xu, xv): diagonal ``da``, off-diagonal entries at ``row`` (unsigned)
+    up to ``width`` of them or the first column -1. The one place the product is summed, so
+    the system pass's residual and CG's matrix passes round alike."""
+    su, sv = da * xu[a], da * xv[a]
+    for k in range(width):
+        j = col[row + np.uint64(k)]
+        if j < 0:
+            break
+        cw = coef[row + np.uint64(k)]
+        uj = np.uint32(j)  # j >= 0 here; unsigned: no wraparound per gather
+        su -= cw * xu[uj]
+        sv -= cw * xv[uj]
+    return su, sv
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -83,17 +95,8 @@ def _apply2(off, col, coef, diag, xu, xv, ou, ov):
     dot_u = 0.0
     dot_v = 0.0
     for a in prange(xu.shape[0]):
-        da = diag[a]
-        su, sv = da * xu[a], da * xv[a]
         row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
-        for k in range(off[a + 1] - off[a]):
-            j = col[row + np.uint64(k)]
-            if j < 0:
-                break
-            cw = coef[row + np.uint64(k)]
-            uj = np.uint32(j)  # j >= 0 here; unsigned: no wraparound per gather
-            su -= cw * xu[uj]
-            sv -= cw * xv[uj]
+        su, sv = _row_times(a, row, off[a + 1] - off[a], col, coef, diag[a], xu, xv)
         ou[a], ov[a] = su, sv
         dot_u += xu[a] * su
         dot_v += xv[a] * sv

@@ -1,6 +1,6 @@
 """The implicit viscous solve (sph.implicit) on the system of a real flume state: the matrix is
-symmetric positive definite, the residual its pass returns is b - A x, and CG stops with a
-solution within its tolerance of the dense solve."""
+positive definite and symmetric within the ghosts' densities, the residual its pass returns is
+b - A x, and CG stops with a solution within its tolerance of the dense solve."""
 from __future__ import annotations
 
 import numpy as np
