@@ -377,7 +377,7 @@ def continuity_and_gradient(nf, x, y, period, u, v, us, vs, rho, m, rheo, count,
     return mu_big
 
 
-@njit(cache=True, parallel=True, inline="always")
+@njit(cache=True, parallel=True)
 def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha,
              eta2, gx, gy, count, nbr, pf, off, mu, dudt, dvdt, scheme):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).

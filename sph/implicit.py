@@ -28,9 +28,9 @@ from .neighbours import min_image
 @njit(cache=True, parallel=True, inline="always")
 def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, pf, off, col,
                    coef, diag, bu, bv, xu, xv, ru, rv):
-    """Fill, for each fluid particle a, its row of ``col`` (fluid indices, then -1 if the row
-    is not full), the off-diagonal weights ``coef`` (dt |k_ab| s_b) and ``diag``
-    (1 + dt sum |k_ab|, own mirror folded in), from the step's pair list (see
+    """Fill, for each fluid particle a, its row of ``col`` (fluid indices, one per pair, then
+    -1 if the row is not full), the off-diagonal weights ``coef`` (dt |k_ab| s_b; zero for
+    the own mirror, folded into the diagonal) and ``diag`` (1 + dt sum |k_ab|), from the step's pair list (see
     ``forces.pair_list``), in its rows: row a is ``off[a]:off[a + 1]``; and the residual
     (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
 
@@ -43,8 +43,8 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
         xa, ya, ra = x[a], y[a], rho[a]
         d = 1.0
         row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
-        k = 0
-        for q in range(count[a]):
+        n = count[a]
+        for q in range(n):
             i = row + np.uint64(q)
             b = nbr[i]
             ub = np.uint32(b)  # unsigned: no negative-index wraparound per gather
@@ -57,16 +57,18 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
             j, s = b, 1.0
             if b >= nf:
                 j, s = int(ghosts[b - nf, 2]), ghosts[b - nf, 6]
+            ws = w * s
+            # the own mirror folds into the diagonal; its slot stays, weight zero: a row
+            # compacted past it made the loop's store index depend on the last branch
             if j == np.int64(a):  # the prange index is unsigned: mixed, they compare as floats
-                d -= w * s
-            else:
-                col[row + np.uint64(k)] = j
-                coef[row + np.uint64(k)] = w * s
-                k += 1
+                d -= ws
+                ws = 0.0
+            col[i] = j
+            coef[i] = ws
         diag[a] = d
-        if k < off[a + 1] - off[a]:
-            col[row + np.uint64(k)] = -1
-        su, sv = _row_times(a, row, k, col, coef, d, xu, xv)
+        if n < off[a + 1] - off[a]:
+            col[row + np.uint64(n)] = -1
+        su, sv = _row_times(a, row, n, col, coef, d, xu, xv)
         ru[a], rv[a] = bu[a] - su, bv[a] - sv
 
 

@@ -215,7 +215,7 @@ def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex,
     return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS
 
 
-@njit(cache=True, parallel=True, inline="always")
+@njit(cache=True, parallel=True)
 def clamp(x, y, u, v, prm, flg, rects, scheme):
     """Push particles that crossed a wall or entered an obstacle back out; returns the count
     and how many of them were deeper than ``CONTACT`` h inside.
@@ -296,7 +296,7 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
     return dt, lim_k
 
 
-@njit(cache=True, parallel=True, inline="always")
+@njit(cache=True, parallel=True)
 def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
     """Backward-Euler viscous correction of (u, v) in place, started from the last two
     steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``), the system in the pair

@@ -114,7 +114,7 @@ def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, c
     return largest(count, nf)
 
 
-@njit(cache=True, parallel=True, inline="always")
+@njit(cache=True, parallel=True)
 def neighbourhood_from_list(pool, cand, coff, slot, x, y, u, v, rho, m, h, period, gx, gy,
                             rho0, p0, c2, segments, concave, convex, rects, nbr, pf, count,
                             scheme):
