@@ -57,8 +57,12 @@ def test_runs_killed_at_random_moments_never_mix_results(tmp_path):
     rnd = random.Random(seed)
     out = tmp_path / "runs"
     res = out / "hydrostatic" / "sph"
+    p = _start(out, "--t-end", "0.02")  # may compile the kernels (minutes, on a cold cache)
+    assert p.wait(timeout=900) == 0, p.stderr.read()
+    # timed on a warm cache: kill delays scaled by a compiling run would mostly land after
+    # the runs they aim at had ended (seen: 450 s of such waits on a cold CI cache)
     t0 = time.monotonic()
-    p = _start(out, "--t-end", "0.02")
+    p = _start(out, "--t-end", "0.02", "--force")
     assert p.wait(timeout=300) == 0, p.stderr.read()
     whole = time.monotonic() - t0
     old = _files(res)
