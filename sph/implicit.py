@@ -30,9 +30,9 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
                    coef, diag, bu, bv, xu, xv, ru, rv):
     """Fill, for each fluid particle a, its row of ``col`` (fluid indices, one per pair, then
     -1 if the row is not full), the off-diagonal weights ``coef`` (dt |k_ab| s_b; zero for
-    the own mirror, folded into the diagonal) and ``diag`` (1 + dt sum |k_ab|), from the step's pair list (see
-    ``forces.pair_list``), in its rows: row a is ``off[a]:off[a + 1]``; and the residual
-    (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
+    the own mirror, folded into the diagonal) and ``diag`` (1 + dt sum |k_ab|), from the
+    step's pair list (see ``forces.pair_list``), in its rows: row a is
+    ``off[a]:off[a + 1]``; and the residual (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
 
     The residual is taken from each row just written, while it is in cache: as a pass of its
     own (``_apply2``) it read the whole matrix once more per step, and most steps of the flume

@@ -321,7 +321,10 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
 
     Local names here must not repeat those of the inlined callees (``k``, ``it``, ...): numba's
     inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
-    in the time-step-limit index).
+    in the time-step-limit index). ``neighbourhood_from_list``, ``momentum``, ``clamp`` and
+    ``viscous_solve`` are called, not inlined: numba compiles each on its own (for the literal
+    switch word it is passed; the solve once for every implicit scene), which cut a cold
+    compile of the flume's kernels by a third; ``rates`` stays inlined, faster so (README).
 
     ``lists`` is the state of ``list_state``; the last corrections are updated in place.
     Returns (reason, number of ghosts at the last step, the new ghost pool, its slots, the
