@@ -41,14 +41,14 @@ def step_system(n_fluid: int, step: int) -> dict:
     du, dv = s.lists[6].copy(), s.lists[7].copy()  # the last two corrections before it
     its0 = int(s.cnt[st.ITERS])
     s.advance_to(s.scene.t_end, max_steps=1)
-    off, col, coef, diag = s.lists[5], s.work[8], s.work[9].astype(float), s.work[10]
+    off, count = s.lists[5], s.work[0]
+    col, coef, diag = s.work[8], s.work[9].astype(float), s.work[10]
     nf = len(s.x)
     rows, cols, vals = [], [], []
     for a in range(nf):
-        c = col[off[a]:off[a + 1]]
-        k = int(np.argmax(c < 0)) if (c < 0).any() else len(c)
+        k = int(count[a])  # the row's entries, one per pair (the own mirror's weight zero)
         rows.append(np.full(k, a))
-        cols.append(c[:k])
+        cols.append(col[off[a]:off[a] + k])
         vals.append(-coef[off[a]:off[a] + k])
     a_mat = (sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                            shape=(nf, nf)) + sp.diags(diag)).tocsr()

@@ -28,11 +28,11 @@ from .neighbours import min_image
 @njit(cache=True, parallel=True, inline="always")
 def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, pf, off, col,
                    coef, diag, bu, bv, xu, xv, ru, rv):
-    """Fill, for each fluid particle a, its row of ``col`` (fluid indices, one per pair, then
-    -1 if the row is not full), the off-diagonal weights ``coef`` (dt |k_ab| s_b; zero for
-    the own mirror, folded into the diagonal) and ``diag`` (1 + dt sum |k_ab|), from the
-    step's pair list (see ``forces.pair_list``), in its rows: row a is
-    ``off[a]:off[a + 1]``; and the residual (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
+    """Fill, for each fluid particle a, its row of ``col`` (fluid indices, one per pair), the
+    off-diagonal weights ``coef`` (dt |k_ab| s_b; zero for the own mirror, folded into the
+    diagonal) and ``diag`` (1 + dt sum |k_ab|), from the step's pair list (see
+    ``forces.pair_list``), in its rows: row a is ``off[a]:off[a] + count[a]``, as the pairs';
+    and the residual (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
 
     The residual is taken from each row just written, while it is in cache: as a pass of its
     own (``_apply2``) it read the whole matrix once more per step, and most steps of the flume
@@ -66,39 +66,34 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
             col[i] = j
             coef[i] = ws
         diag[a] = d
-        if n < off[a + 1] - off[a]:
-            col[row + np.uint64(n)] = -1
         su, sv = _row_times(a, row, n, col, coef, d, xu, xv)
         ru[a], rv[a] = bu[a] - su, bv[a] - sv
 
 
 @njit(cache=True, inline="always")
 def _row_times(a, row, width, col, coef, da, xu, xv):
-    """Row a of A times (xu, xv): diagonal ``da``, off-diagonal entries at ``row`` (unsigned)
-    up to ``width`` of them or the first column -1. The one place the product is summed, so
-    the system pass's residual and CG's matrix passes round alike."""
+    """Row a of A times (xu, xv): diagonal ``da``, ``width`` off-diagonal entries at ``row``
+    (unsigned). The one place the product is summed, so the system pass's residual and CG's
+    matrix passes round alike."""
     su, sv = da * xu[a], da * xv[a]
     for k in range(width):
-        j = col[row + np.uint64(k)]
-        if j < 0:
-            break
         cw = coef[row + np.uint64(k)]
-        uj = np.uint32(j)  # j >= 0 here; unsigned: no wraparound per gather
+        uj = np.uint32(col[row + np.uint64(k)])  # unsigned: no wraparound per gather
         su -= cw * xu[uj]
         sv -= cw * xv[uj]
     return su, sv
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _apply2(off, col, coef, diag, xu, xv, ou, ov):
-    """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights: one pass over the matrix
-    for both velocity components; returns xu . ou and xv . ov (CG's step length needs them:
+def _apply2(off, count, col, coef, diag, xu, xv, ou, ov):
+    """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights (row a: ``count[a]``
+    entries from ``off[a]``): one pass over the matrix for both velocity components; returns xu . ou and xv . ov (CG's step length needs them:
     a parallel loop of their own would cost another pass and another launch)."""
     dot_u = 0.0
     dot_v = 0.0
     for a in prange(xu.shape[0]):
         row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
-        su, sv = _row_times(a, row, off[a + 1] - off[a], col, coef, diag[a], xu, xv)
+        su, sv = _row_times(a, row, count[a], col, coef, diag[a], xu, xv)
         ou[a], ov[a] = su, sv
         dot_u += xu[a] * su
         dot_v += xv[a] * sv
@@ -106,7 +101,7 @@ def _apply2(off, col, coef, diag, xu, xv, ou, ov):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _pcg2(off, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
+def _pcg2(off, count, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     """Jacobi-preconditioned conjugate gradients for A xu = bu and A xv = bv together, from the
     start (xu, xv) and its residual (ru, rv) = b - A x (``viscous_system``); both updated.
 
@@ -135,7 +130,7 @@ def _pcg2(off, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     if wu < tol and wv < tol:
         return 0
     for it in range(max_iter):
-        pqu, pqv = _apply2(off, col, coef, diag, pu, pv, qu, qv)
+        pqu, pqv = _apply2(off, count, col, coef, diag, pu, pv, qu, qv)
         au = rzu / pqu if wu >= tol and pqu > 0.0 else 0.0
         av = rzv / pqv if wv >= tol and pqv > 0.0 else 0.0
         rzu_new = 0.0
@@ -182,13 +177,13 @@ def start(u, v, du, dv, u_star, v_star):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def solve(u_star, v_star, off, col, coef, diag, u, v, ru, rv, tol, max_iter, du, dv):
+def solve(u_star, v_star, off, count, col, coef, diag, u, v, ru, rv, tol, max_iter, du, dv):
     """Solve the viscous system for (u, v) from (u*, v*), started from ``start``'s (u, v),
     whose residual is (ru, rv), to the absolute tolerance ``tol``. Returns the iterations (both
     components together); the corrections ``du``, ``dv`` are then shifted to hold this
     step's first.
     """
-    its = _pcg2(off, col, coef, diag, ru, rv, u, v, tol, max_iter)
+    its = _pcg2(off, count, col, coef, diag, ru, rv, u, v, tol, max_iter)
     for a in prange(u_star.shape[0]):
         du[1, a], dv[1, a] = du[0, a], dv[0, a]
         du[0, a], dv[0, a] = u[a] - u_star[a], v[a] - v_star[a]

@@ -307,7 +307,7 @@ def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
     scale = start(u, v, du, dv, u_star, v_star)
     viscous_system(nf, X, Y, prm[PERIOD], R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pf, off,
                    col, cf, diag, u_star, v_star, u, v, ru, rv)
-    return solve(u_star, v_star, off, col, cf, diag, u, v, ru, rv, SOLVE_TOL * scale,
+    return solve(u_star, v_star, off, count, col, cf, diag, u, v, ru, rv, SOLVE_TOL * scale,
                  SOLVE_MAX, du, dv)
 
 

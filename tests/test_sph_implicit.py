@@ -38,12 +38,10 @@ def system():
                             pf, off, col, coef, diag, bu, bv, xu, xv, ru, rv)
     a = np.diag(diag)
     for i in range(nf):
-        for k in range(off[i], off[i + 1]):
-            if col[k] < 0:
-                break
+        for k in range(off[i], off[i] + count[i]):
             a[i, col[k]] -= float(coef[k])
-    return {"A": a, "off": off, "col": col, "coef": coef, "diag": diag, "b": (bu, bv),
-            "x": (xu, xv), "r": (ru, rv)}
+    return {"A": a, "off": off, "count": count, "col": col, "coef": coef, "diag": diag,
+            "b": (bu, bv), "x": (xu, xv), "r": (ru, rv)}
 
 
 def test_the_matrix_is_nearly_symmetric_positive_definite_and_diagonally_dominant(system):
@@ -77,8 +75,8 @@ def test_cg_stops_within_its_tolerance_of_the_dense_solution(system):
     ru, rv = system["r"][0].copy(), system["r"][1].copy()
     tol = 1e-8 * max(np.abs(bu).max(), np.abs(bv).max())
     du, dv = np.zeros((2, len(u))), np.zeros((2, len(u)))
-    its = implicit.solve(bu, bv, system["off"], system["col"], system["coef"], diag, u, v, ru,
-                         rv, tol, 500, du, dv)
+    its = implicit.solve(bu, bv, system["off"], system["count"], system["col"],
+                         system["coef"], diag, u, v, ru, rv, tol, 500, du, dv)
     assert 1 < its < 500
     for b, x, r in ((bu, u, ru), (bv, v, rv)):
         true_r = b - a @ x
@@ -92,8 +90,9 @@ def test_cg_takes_no_iteration_from_the_solution(system):
     bu, bv = system["b"]
     u, v = np.linalg.solve(a, bu), np.linalg.solve(a, bv)
     ru, rv = bu - a @ u, bv - a @ v
-    its = implicit.solve(bu, bv, system["off"], system["col"], system["coef"], diag, u, v, ru,
-                         rv, 1e-9, 500, np.zeros((2, len(u))), np.zeros((2, len(u))))
+    its = implicit.solve(bu, bv, system["off"], system["count"], system["col"],
+                         system["coef"], diag, u, v, ru, rv, 1e-9, 500, np.zeros((2, len(u))),
+                         np.zeros((2, len(u))))
     assert its == 0
 
 
