@@ -170,6 +170,42 @@ def store(case: Case, code: str, run_dir: Path, overrides: dict[str, Any] | None
     return dest
 
 
+def store_rank_run(case: Case, run_dir: Path, root: Path | None = None) -> Path:
+    """Store a finished VOF rerun of a baseline's case, on any rank count, beside the
+    baseline as ``foam_np<ranks>/`` (series.csv, run.json, rerun.json: when, on which CPU,
+    from where), atomically; it times the baseline's run on that many ranks and shows what
+    the rank count changes. The baseline itself is left as it is."""
+    run_dir = Path(run_dir)
+    meta = read_json(run_dir / "run.json")
+    if meta.get("code") != "foam":
+        raise BaselineError(f"{run_dir} holds a {meta.get('code')} run, not foam")
+    made = _stored_case(meta, run_dir)
+    if key(made, "foam") != key(case, "foam") or float(meta["t_end"]) < case.run.t_end:
+        raise BaselineError(f"{run_dir} is not a full run of the {case.name} baseline's case: "
+                            f"{differences(made, case, 'foam') or 'shorter t_end'}")
+    dest = folder(case.name, "foam", root).with_name(f"foam_np{int(meta['ranks'])}")
+    with outdir.writing(dest) as tmp:
+        atomic_copy(run_dir / "series.csv", tmp / "series.csv")
+        atomic_copy(run_dir / "run.json", tmp / "run.json")
+        write_json(tmp / "rerun.json", {
+            "case": case.name, "ranks": meta["ranks"], "wall_time_s": meta["wall_time_s"],
+            "stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+            "cpu": _cpu_model(), "cores": os.cpu_count(), "source": str(run_dir.resolve()),
+            "code_version": code_version()})
+    return dest
+
+
+def _cpu_model() -> str:
+    """The CPU's model name (Linux), or '' where /proc/cpuinfo does not say."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return ""
+
+
 def replace_dir(new: Path, dest: Path) -> None:
     """Put the complete folder ``new`` in place of ``dest`` (:func:`compare.outdir.swap_in`)."""
     outdir.swap_in(new, dest)

@@ -204,10 +204,10 @@ def bench_cost(plan: Plan) -> list[dict[str, Any]]:
 
 
 def bench_solution(plan: Plan, work: Path) -> dict[str, Any]:
-    """slope20_h5 for 10 s at dx = 6 mm (implicit viscosity, all threads) and the VOF
-    baseline's recorded wall time."""
-    from .bench_error import slope_errors, vof_baseline_meta
-    out: dict[str, Any] = {"vof": vof_baseline_meta()}
+    """slope20_h5 for 10 s at dx = 6 mm (implicit viscosity, all threads), the VOF
+    baseline's recorded wall time and those of its stored reruns on other rank counts."""
+    from .bench_error import slope_errors, vof_baseline_meta, vof_rank_runs
+    out: dict[str, Any] = {"vof": vof_baseline_meta(), "vof_reruns": vof_rank_runs()}
     if "solution" not in plan.parts:
         out["sph"] = None
         return out

@@ -45,6 +45,25 @@ def vof_baseline_meta(name: str = "slope20_h5") -> dict[str, Any]:
                                      "openfoam_version")}
 
 
+def vof_rank_runs(name: str = "slope20_h5") -> list[dict[str, Any]]:
+    """The stored reruns of the VOF baseline's case (``foam_np<N>/`` beside ``foam/``, from
+    ``python -m compare.foam_baselines --rerun``), for time to solution: wall time, ranks,
+    steps, when and on which CPU (``rerun.json``), and the observables against the baseline
+    (SLOPE_METRICS). The baseline's key leaves ``foam.ranks`` out, so a run on any rank count
+    is served by it; these differences say what that costs."""
+    out = []
+    for d in sorted(baseline.folder(name, "foam").parent.glob("foam_np*")):
+        meta = read_json(d / "run.json")
+        row = {k: meta.get(k) for k in ("wall_time_s", "ranks", "steps", "cells", "t_end",
+                                        "dx", "openfoam_version")}
+        row["errors"] = errors_against_vof(read_csv(d / "series.csv"), name,
+                                           float(meta["t_end"]))
+        row["rerun"] = read_json(d / "rerun.json") if (d / "rerun.json").is_file() else {}
+        row["source"] = str(d.relative_to(baseline.BASELINES.parent))
+        out.append(row)
+    return out
+
+
 def _clip(s: Series, t_max: float) -> Series:
     keep = s.time <= t_max + 1e-9
     return Series(s.time[keep], s.quantity[keep], s.probe[keep], s.value[keep])

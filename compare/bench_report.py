@@ -166,10 +166,29 @@ def solution_section(res: dict[str, Any] | None) -> list[str]:
     out.append(f"- VOF (stored baseline, dx = {1e3 * v['dx']:g} mm, {v['cells']} cells, "
                f"{v['ranks']} ranks): {v['wall_time_s']:.0f} s wall ({v['wall_time_s'] / 60:.1f} "
                f"min) for {v['t_end']:g} s, {v['steps']} steps, read from "
-               "`compare/baselines/slope20_h5/foam/run.json` (not rerun). Serial VOF: not run "
-               "(too long now); DESIGN.md's 0.5 s of flow at 5 mm took 91 s serial against 49 s "
-               f"on 2 ranks, so about {v['wall_time_s'] * 91 / 49 / 60:.0f} min at this "
-               "baseline's pace.")
+               "`compare/baselines/slope20_h5/foam/run.json` (not rerun here).")
+    reruns = res.get("vof_reruns") or []
+    for r in reruns:
+        err = ", ".join(f"{k} {_f(e)}" for k, e in r["errors"].items())
+        when = (r.get("rerun") or {}).get("stored_utc", "")[:10]
+        cpu = (r.get("rerun") or {}).get("cpu", "")
+        out.append(f"- VOF rerun of the same case, {r['ranks']} rank(s): {r['wall_time_s']:.0f} s "
+                   f"wall ({r['wall_time_s'] / 60:.1f} min), {r['steps']} steps (stored "
+                   f"{when} from a run on {cpu or 'an unrecorded CPU'}, `{r['source']}`, not "
+                   f"rerun here); its observables against the baseline: {err}.")
+    if len(reruns) > 1:
+        by = {r["ranks"]: r["wall_time_s"] for r in reruns}
+        if 1 in by and len(by) > 1:
+            out.append("- VOF speed-up over serial, reruns of one session: " + ", ".join(
+                f"{n} ranks {by[1] / w:.2f}" for n, w in sorted(by.items()) if n != 1) + ".")
+    if sph is not None and "error" not in sph:
+        walls = [("the baseline", v["wall_time_s"], v["ranks"])] + [
+            ("its rerun", r["wall_time_s"], r["ranks"]) for r in reruns]
+        out.append("- SPH wall time over VOF's (issue 5: at most 0.2): " + ", ".join(
+            f"{sph['wall_time_s'] / w:.3f} ({what}, {n} rank(s))" for what, w, n in walls) + ".")
+    if not any(r["ranks"] == 1 for r in reruns):
+        out.append("- Serial VOF: not stored (`python -m compare.foam_baselines --rerun --np 1 "
+                   "--runs DIR slope20_h5`, about an hour).")
     return out + [""]
 
 
@@ -312,6 +331,9 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
     if vof:
         add("solution", "slope20_h5", "vof", f"dx={vof['dx']}", vof["ranks"], "wall_s",
             vof["wall_time_s"])
+    for r in (results.get("solution") or {}).get("vof_reruns") or []:
+        add("solution", "slope20_h5", "vof_rerun", f"dx={r['dx']}", r["ranks"], "wall_s",
+            r["wall_time_s"])
     for case, rs in (results.get("error") or {}).items():
         for r in rs:
             if r.get("ok"):

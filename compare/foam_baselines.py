@@ -6,6 +6,11 @@ one at a time, stores ``series.csv`` and ``run.json`` in ``compare/baselines/<ca
 (with ``baseline.json``, through :func:`compare.baseline.store`) and commits those files
 alone. A case whose estimated run time (the longest so far, or
 ``--estimate``) would pass the deadline (UTC) is not started.
+
+With ``--rerun`` each case is run again as its baseline was, on ``--np`` ranks, and stored
+beside the baseline in ``foam_np<N>/`` (:func:`compare.baseline.store_rank_run`), which
+``compare bench`` reports as the VOF time to solution on that many ranks; the baseline is
+kept.
 """
 from __future__ import annotations
 
@@ -46,6 +51,12 @@ def store(case: cases.Case, run_dir: Path) -> list[Path]:
     return [dest / "series.csv", dest / "run.json", dest / "baseline.json"]
 
 
+def store_rerun(case: cases.Case, run_dir: Path) -> list[Path]:
+    """Store a finished rerun beside the baseline; returns the files to commit."""
+    dest = baseline.store_rank_run(case, run_dir)
+    return [dest / "series.csv", dest / "run.json", dest / "rerun.json"]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m compare.foam_baselines")
     ap.add_argument("cases", nargs="+")
@@ -54,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--deadline", help="HH:MM UTC: do not start a case that cannot finish")
     ap.add_argument("--estimate", type=float, default=900.0, help="s, first-case estimate")
     ap.add_argument("--no-commit", action="store_true")
+    ap.add_argument("--rerun", action="store_true",
+                    help="store beside the baseline as foam_np<N>/ (timing), keep the baseline")
     ap.add_argument("--t-end", type=float, help="testing only: shorter runs (not baselines)")
     ap.add_argument("--dx", type=float, help="testing only: another mesh (not baselines)")
     args = ap.parse_args(argv)
@@ -84,9 +97,10 @@ def main(argv: list[str] | None = None) -> int:
               f"{meta['wall_time_s'] / 60:.1f} min, {meta['steps']} steps", flush=True)
         if args.t_end is not None or args.dx is not None:
             continue  # a test run is not a baseline
-        paths = store(cases.get(name), out)
+        what = "rerun of the VOF reference" if args.rerun else "VOF reference"
+        paths = (store_rerun if args.rerun else store)(cases.get(name), out)
         if not args.no_commit:
-            _commit(paths, f"baselines: {name} VOF reference ({case.foam.dx * 1000:g} mm, "
+            _commit(paths, f"baselines: {name} {what} ({case.foam.dx * 1000:g} mm, "
                     f"{case.run.t_end:g} s, {meta['wall_time_s'] / 60:.1f} min on "
                     f"{meta['ranks']} ranks)", repo)
     return 0
