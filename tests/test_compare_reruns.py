@@ -105,3 +105,17 @@ def test_the_serial_rerun_matches_the_two_rank_baseline(serial_against_baseline)
     "(tests/test_sph_flume_10s.py)"))
 def test_the_serial_rerun_within_every_scheme_tolerance(serial_against_baseline):
     assert not serial_against_baseline.failed()
+
+
+@pytest.mark.skipif(not (SHIPPED / "slope20_h5" / "foam_np2" / "run.json").is_file(),
+                    reason="no stored 2-rank rerun")
+def test_the_two_rank_rerun_reproduces_the_baseline_row_for_row():
+    """interFoam on the same mesh and ranks is deterministic: the rerun (2026-12-17, the
+    baseline 2026-12-13, the harness changed in between) holds every row of the baseline
+    unchanged; it adds the rows of the obstacle section Xobs, a probe added since."""
+    folder = SHIPPED / "slope20_h5"
+    base, rerun = ((folder / d / "series.csv").read_text().splitlines()
+                   for d in ("foam", "foam_np2"))
+    added = set(rerun) - set(base)
+    assert set(base) <= set(rerun)
+    assert added and all(",Xobs," in row for row in added)
