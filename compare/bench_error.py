@@ -137,6 +137,11 @@ def vof_rows(runs: tuple[Path, ...], t_end: float, name: str = "slope20_h5"
                  "ranks": ref["ranks"], "t_end": ref["t_end"], "wall_time_s": ref["wall_time_s"],
                  "wall_per_sim_s": ref["wall_time_s"] / ref["t_end"],
                  "errors": {}, "source": "reference (baseline)"})
+    for r in vof_rank_runs(name):  # the reference's own mesh, rerun: its time, idle or not
+        rows.append({"code": "vof", "case": name, "ok": True, "dx": r["dx"], "cells": r["cells"],
+                     "ranks": r["ranks"], "t_end": r["t_end"], "wall_time_s": r["wall_time_s"],
+                     "wall_per_sim_s": r["wall_time_s"] / r["t_end"], "errors": r["errors"],
+                     "source": f"rerun ({r['source']})"})
     return rows
 
 

@@ -209,7 +209,9 @@ def error_section(res: dict[str, Any], png: str | None) -> list[str]:
             n = r.get("fluid_particles_initial") or r.get("cells")
             par = r.get("threads") or r.get("ranks")
             errs = "".join(f" {_f(r['errors'].get(k))} |" for k in keys)
-            tag = " (reference)" if str(r.get("source", "")).startswith("reference") else ""
+            src = str(r.get("source", ""))
+            tag = (" (reference)" if src.startswith("reference")
+                   else " (rerun of the reference)" if src.startswith("rerun") else "")
             out.append(f"| {r['code']}{tag} | {1e3 * r['dx']:.2f} | {n} | {par} | "
                        f"{r['t_end']:g} | {r['wall_time_s']:.1f} | {r['wall_per_sim_s']:.1f} | "
                        f"{errs}")

@@ -37,6 +37,10 @@ def test_a_rerun_is_stored_beside_the_baseline_and_read_back(store, tmp_path):
     rows = bench_error.vof_rank_runs("slope20_h5")
     assert [(r["ranks"], r["wall_time_s"]) for r in rows] == [(1, 300.0)]
     assert rows[0]["errors"]["front_l2"] > 0.01  # a 5 % slower front is seen
+    table = bench_error.vof_rows((), 1.0)  # part 4: the reference, then its rerun
+    assert [r["ranks"] for r in table] == [2, 1]
+    assert "| vof (rerun of the reference) | 5.00 | 1000 | 1 | 1 | 300.0 |" in "\n".join(
+        bench_report.error_section({"slope20_h5": table}, None))
 
 
 def test_a_rerun_of_another_case_or_a_shorter_time_is_refused(store, tmp_path):
