@@ -111,16 +111,15 @@ def test_the_serial_rerun_within_every_scheme_tolerance(serial_against_baseline)
     assert not serial_against_baseline.failed()
 
 
-@pytest.mark.parametrize("name", ["slope20_h5", "slope20_h0"])
-def test_a_two_rank_rerun_reproduces_its_baseline_row_for_row(name):
-    """interFoam on the same mesh and ranks is deterministic: each rerun (2026-12-17, the
-    baselines 2026-12-13, the harness changed in between) holds every row of its baseline
-    unchanged; slope20_h5's adds the rows of the obstacle section Xobs, a probe added after
-    its baseline was made."""
-    folder = SHIPPED / name
+def test_the_two_rank_rerun_reproduces_its_baseline_row_for_row():
+    """interFoam on the same mesh and ranks is deterministic: slope20_h0's rerun (2026-12-17,
+    its baseline 2026-12-13, the harness changed in between) holds every row of the baseline
+    unchanged. (slope20_h5's did too, plus the rows of the obstacle section Xobs, a probe
+    added after its first baseline was made: this test checked it at acf222f; the rerun has
+    been slope20_h5's baseline since, so the two are the same files now.)"""
+    folder = SHIPPED / "slope20_h0"
     if not (folder / "foam_np2" / "run.json").is_file():
-        pytest.skip(f"no stored 2-rank rerun of {name}")
-    base, rerun = (set((folder / d / "series.csv").read_text().splitlines())
+        pytest.skip("no stored 2-rank rerun of slope20_h0")
+    base, rerun = ((folder / d / "series.csv").read_text().splitlines()
                    for d in ("foam", "foam_np2"))
-    assert base <= rerun
-    assert all(",Xobs," in row for row in rerun - base)
+    assert base == rerun
