@@ -176,11 +176,10 @@ def solution_section(res: dict[str, Any] | None) -> list[str]:
                    f"wall ({r['wall_time_s'] / 60:.1f} min), {r['steps']} steps (stored "
                    f"{when} from a run on {cpu or 'an unrecorded CPU'}, `{r['source']}`, not "
                    f"rerun here); its observables against the baseline: {err}.")
-    if len(reruns) > 1:
-        by = {r["ranks"]: r["wall_time_s"] for r in reruns}
-        if 1 in by and len(by) > 1:
-            out.append("- VOF speed-up over serial, reruns of one session: " + ", ".join(
-                f"{n} ranks {by[1] / w:.2f}" for n, w in sorted(by.items()) if n != 1) + ".")
+    by = {r["ranks"]: r["wall_time_s"] for r in reruns}
+    if 1 in by and len(by) > 1:  # each rerun says where it ran (listed above)
+        out.append("- VOF speed-up over the serial rerun: " + ", ".join(
+            f"{n} ranks {by[1] / w:.2f}" for n, w in sorted(by.items()) if n != 1) + ".")
     if sph is not None and "error" not in sph:
         walls = [("the baseline", v["wall_time_s"], v["ranks"])] + [
             ("its rerun", r["wall_time_s"], r["ranks"]) for r in reruns]
