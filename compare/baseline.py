@@ -142,6 +142,30 @@ def load(case: Case, code: str, root: Path | None = None,
     return Baseline(where, code, series, meta, stored)
 
 
+def _checked_run(case: Case, code: str, run_dir: Path) -> dict[str, Any]:
+    """``run.json`` of a finished run folder, refused unless it is a ``code`` run of
+    ``case`` (by key)."""
+    meta = read_json(run_dir / "run.json")
+    if meta.get("code") != code:
+        raise BaselineError(f"{run_dir} holds a {meta.get('code')} run, not {code}")
+    made = _stored_case(meta, run_dir)
+    if key(made, code) != key(case, code):
+        raise BaselineError(f"{run_dir} was run with another case definition: "
+                            f"{differences(made, case, code)}")
+    return meta
+
+
+def _write_run(dest: Path, run_dir: Path, record_name: str, record: dict[str, Any]) -> None:
+    """series.csv and run.json of ``run_dir`` plus ``record`` (as ``record_name``) in
+    ``dest``: locked, written aside, swapped in whole."""
+    with outdir.writing(dest) as tmp:
+        atomic_copy(run_dir / "series.csv", tmp / "series.csv")
+        atomic_copy(run_dir / "run.json", tmp / "run.json")
+        write_json(tmp / record_name, {
+            **record, "stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+            "source": str(run_dir.resolve()), "code_version": code_version()})
+
+
 def store(case: Case, code: str, run_dir: Path, overrides: dict[str, Any] | None = None,
           root: Path | None = None) -> Path:
     """Copy a finished run (``series.csv``, ``run.json``) into the store, atomically.
@@ -150,23 +174,11 @@ def store(case: Case, code: str, run_dir: Path, overrides: dict[str, Any] | None
     ``compare regress`` can rebuild it), the time and the source folder.
     """
     run_dir = Path(run_dir)
-    meta = read_json(run_dir / "run.json")
-    if meta.get("code") != code:
-        raise BaselineError(f"{run_dir} holds a {meta.get('code')} run, not {code}")
-    made = _stored_case(meta, run_dir)
-    if key(made, code) != key(case, code):
-        raise BaselineError(f"{run_dir} was run with another case definition: "
-                            f"{differences(made, case, code)}")
+    meta = _checked_run(case, code, run_dir)
     dest = folder(case.name, code, root)
-    with outdir.writing(dest) as tmp:  # locked, written aside, swapped in whole
-        atomic_copy(run_dir / "series.csv", tmp / "series.csv")
-        atomic_copy(run_dir / "run.json", tmp / "run.json")
-        write_json(tmp / "baseline.json", {
-            "case": case.name, "code": code, "key": key(case, code),
-            "overrides": overrides or {}, "t_end": meta.get("t_end"),
-            "openfoam_version": meta.get("openfoam_version"),
-            "stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-            "source": str(run_dir.resolve()), "code_version": code_version()})
+    _write_run(dest, run_dir, "baseline.json", {
+        "case": case.name, "code": code, "key": key(case, code), "overrides": overrides or {},
+        "t_end": meta.get("t_end"), "openfoam_version": meta.get("openfoam_version")})
     return dest
 
 
@@ -176,22 +188,14 @@ def store_rank_run(case: Case, run_dir: Path, root: Path | None = None) -> Path:
     from where), atomically; it times the baseline's run on that many ranks and shows what
     the rank count changes. The baseline itself is left as it is."""
     run_dir = Path(run_dir)
-    meta = read_json(run_dir / "run.json")
-    if meta.get("code") != "foam":
-        raise BaselineError(f"{run_dir} holds a {meta.get('code')} run, not foam")
-    made = _stored_case(meta, run_dir)
-    if key(made, "foam") != key(case, "foam") or float(meta["t_end"]) < case.run.t_end:
-        raise BaselineError(f"{run_dir} is not a full run of the {case.name} baseline's case: "
-                            f"{differences(made, case, 'foam') or 'shorter t_end'}")
+    meta = _checked_run(case, "foam", run_dir)
+    if float(meta["t_end"]) < case.run.t_end:
+        raise BaselineError(f"{run_dir} has a shorter t_end ({meta['t_end']} s) than the "
+                            f"{case.name} baseline's case ({case.run.t_end} s)")
     dest = folder(case.name, "foam", root).with_name(f"foam_np{int(meta['ranks'])}")
-    with outdir.writing(dest) as tmp:
-        atomic_copy(run_dir / "series.csv", tmp / "series.csv")
-        atomic_copy(run_dir / "run.json", tmp / "run.json")
-        write_json(tmp / "rerun.json", {
-            "case": case.name, "ranks": meta["ranks"], "wall_time_s": meta["wall_time_s"],
-            "stored_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-            "cpu": _cpu_model(), "cores": os.cpu_count(), "source": str(run_dir.resolve()),
-            "code_version": code_version()})
+    _write_run(dest, run_dir, "rerun.json", {
+        "case": case.name, "ranks": meta["ranks"], "wall_time_s": meta["wall_time_s"],
+        "cpu": _cpu_model(), "cores": os.cpu_count()})
     return dest
 
 

@@ -239,7 +239,8 @@ def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
         if "solution" in plan.parts or "error" in plan.parts:
             results["solution"] = bench_solution(plan, work)
         if "error" in plan.parts:
-            results["error"] = bench_error.bench_error(plan, work)
+            results["error"] = bench_error.bench_error(plan, work,
+                                                       results["solution"]["vof_reruns"])
         if "pysph" in plan.parts:
             results["pysph"] = bench_pysph.bench_pysph(plan, work)
         if "specialise" in plan.parts:

@@ -38,11 +38,18 @@ SLOPE_METRICS = {  # label -> metric name in compare.metrics (the relative diff 
 }
 
 
+RUN_META = ("wall_time_s", "ranks", "steps", "cells", "t_end", "dx", "openfoam_version")
+
+
+def _meta(run_json: Path) -> dict[str, Any]:
+    """The RUN_META entries of a VOF run's ``run.json``."""
+    meta = read_json(run_json)
+    return {k: meta.get(k) for k in RUN_META}
+
+
 def vof_baseline_meta(name: str = "slope20_h5") -> dict[str, Any]:
     """Wall time, ranks, steps, cells and t_end recorded in the stored VOF baseline."""
-    meta = read_json(baseline.folder(name, "foam") / "run.json")
-    return {k: meta.get(k) for k in ("wall_time_s", "ranks", "steps", "cells", "t_end", "dx",
-                                     "openfoam_version")}
+    return _meta(baseline.folder(name, "foam") / "run.json")
 
 
 def vof_rank_runs(name: str = "slope20_h5") -> list[dict[str, Any]]:
@@ -53,11 +60,9 @@ def vof_rank_runs(name: str = "slope20_h5") -> list[dict[str, Any]]:
     is served by it; these differences say what that costs."""
     out = []
     for d in sorted(baseline.folder(name, "foam").parent.glob("foam_np*")):
-        meta = read_json(d / "run.json")
-        row = {k: meta.get(k) for k in ("wall_time_s", "ranks", "steps", "cells", "t_end",
-                                        "dx", "openfoam_version")}
+        row = _meta(d / "run.json")
         row["errors"] = errors_against_vof(read_csv(d / "series.csv"), name,
-                                           float(meta["t_end"]))
+                                           float(row["t_end"]))
         row["rerun"] = read_json(d / "rerun.json") if (d / "rerun.json").is_file() else {}
         row["source"] = str(d.relative_to(baseline.BASELINES.parent))
         out.append(row)
@@ -119,34 +124,34 @@ def _sph_runs(plan: Any, work: Path, case: str, label: str,
     return rows
 
 
-def vof_rows(runs: tuple[Path, ...], t_end: float, name: str = "slope20_h5"
-             ) -> list[dict[str, Any]]:
-    """VOF runs of other meshes (run folders with run.json, series.csv) against the reference,
-    over [0, t_end]; their cost is their recorded wall time over their simulated time."""
-    rows = []
-    for d in runs:
-        meta = read_json(Path(d) / "run.json")
-        series = read_csv(Path(d) / "series.csv")
-        rows.append({"code": "vof", "case": name, "ok": True, "dx": meta["dx"],
-                     "cells": meta.get("cells"), "ranks": meta.get("ranks"),
-                     "t_end": meta["t_end"], "wall_time_s": meta["wall_time_s"],
-                     "wall_per_sim_s": meta["wall_time_s"] / meta["t_end"],
-                     "errors": errors_against_vof(series, name, t_end), "source": str(d)})
-    ref = vof_baseline_meta(name)
-    rows.append({"code": "vof", "case": name, "ok": True, "dx": ref["dx"], "cells": ref["cells"],
-                 "ranks": ref["ranks"], "t_end": ref["t_end"], "wall_time_s": ref["wall_time_s"],
-                 "wall_per_sim_s": ref["wall_time_s"] / ref["t_end"],
-                 "errors": {}, "source": "reference (baseline)"})
-    for r in vof_rank_runs(name):  # the reference's own mesh, rerun: its time, idle or not
-        rows.append({"code": "vof", "case": name, "ok": True, "dx": r["dx"], "cells": r["cells"],
-                     "ranks": r["ranks"], "t_end": r["t_end"], "wall_time_s": r["wall_time_s"],
-                     "wall_per_sim_s": r["wall_time_s"] / r["t_end"], "errors": r["errors"],
-                     "source": f"rerun ({r['source']})"})
+def _vof_row(name: str, meta: dict[str, Any], errors: dict[str, float | None],
+             source: str) -> dict[str, Any]:
+    """A part-4 row for a VOF run; its cost is its recorded wall time over its simulated
+    time."""
+    return {"code": "vof", "case": name, "ok": True, "dx": meta["dx"], "cells": meta.get("cells"),
+            "ranks": meta.get("ranks"), "t_end": meta["t_end"],
+            "wall_time_s": meta["wall_time_s"],
+            "wall_per_sim_s": meta["wall_time_s"] / meta["t_end"], "errors": errors,
+            "source": source}
+
+
+def vof_rows(runs: tuple[Path, ...], t_end: float, reruns: list[dict[str, Any]],
+             name: str = "slope20_h5") -> list[dict[str, Any]]:
+    """VOF runs of other meshes (run folders with run.json, series.csv) against the reference
+    over [0, t_end], the reference itself, and its reruns (``vof_rank_runs``: their time on
+    its own mesh, idle or not, and their differences from it)."""
+    rows = [_vof_row(name, _meta(Path(d) / "run.json"),
+                     errors_against_vof(read_csv(Path(d) / "series.csv"), name, t_end), str(d))
+            for d in runs]
+    rows.append(_vof_row(name, vof_baseline_meta(name), {}, "reference (baseline)"))
+    rows += [_vof_row(name, r, r["errors"], f"rerun ({r['source']})") for r in reruns]
     return rows
 
 
-def bench_error(plan: Any, work: Path) -> dict[str, list[dict[str, Any]]]:
-    """All run-time-against-error rows of the plan."""
+def bench_error(plan: Any, work: Path, reruns: list[dict[str, Any]]
+                ) -> dict[str, list[dict[str, Any]]]:
+    """All run-time-against-error rows of the plan; ``reruns`` as ``vof_rank_runs`` gives
+    them (part 3 has read them already)."""
     a = cases.get("dambreak_water").reservoir.length
     mm = [{"sph.dx": a / n, "run.snapshot_interval": 0.0}
           for n in MM_DIVISIONS[bool(plan.quick)]]
@@ -154,7 +159,7 @@ def bench_error(plan: Any, work: Path) -> dict[str, list[dict[str, Any]]]:
               "run.snapshot_interval": 0.0} for dx in SLOPE_DX[bool(plan.quick)]]
     out = {"dambreak_water": _sph_runs(plan, work, "dambreak_water", "mm", mm),
            "slope20_h5": _sph_runs(plan, work, "slope20_h5", "slope", slope)}
-    out["slope20_h5"] += vof_rows(tuple(plan.vof_runs), plan.error_t_end)
+    out["slope20_h5"] += vof_rows(tuple(plan.vof_runs), plan.error_t_end, reruns)
     return out
 
 

@@ -170,8 +170,8 @@ def solution_section(res: dict[str, Any] | None) -> list[str]:
     reruns = res.get("vof_reruns") or []
     for r in reruns:
         err = ", ".join(f"{k} {_f(e)}" for k, e in r["errors"].items())
-        when = (r.get("rerun") or {}).get("stored_utc", "")[:10]
-        cpu = (r.get("rerun") or {}).get("cpu", "")
+        info = r.get("rerun") or {}
+        when, cpu = info.get("stored_utc", "")[:10], info.get("cpu", "")
         out.append(f"- VOF rerun of the same case, {r['ranks']} rank(s): {r['wall_time_s']:.0f} s "
                    f"wall ({r['wall_time_s'] / 60:.1f} min), {r['steps']} steps (stored "
                    f"{when} from a run on {cpu or 'an unrecorded CPU'}, `{r['source']}`, not "

@@ -87,8 +87,9 @@ def _row_times(a, row, width, col, coef, da, xu, xv):
 @njit(cache=True, parallel=True, inline="always")
 def _apply2(off, count, col, coef, diag, xu, xv, ou, ov):
     """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights (row a: ``count[a]``
-    entries from ``off[a]``): one pass over the matrix for both velocity components; returns xu . ou and xv . ov (CG's step length needs them:
-    a parallel loop of their own would cost another pass and another launch)."""
+    entries from ``off[a]``): one pass over the matrix for both velocity components; returns
+    xu . ou and xv . ov (CG's step length needs them: a parallel loop of their own would cost
+    another pass and another launch)."""
     dot_u = 0.0
     dot_v = 0.0
     for a in prange(xu.shape[0]):

@@ -69,3 +69,19 @@ def write_run(folder: Path, code: str, series: Series, case_name: str = "slope20
     doc.update(meta)
     write_json(folder / "run.json", doc)
     return folder
+
+
+# what issue 5 asks a faster method (or another way to run a code) to keep: front, depth at
+# X1-X3, peak obstacle pressure
+ISSUE_FAMILIES = ("front.rel_l2", "depth.rms", "depth.peak", "pressure.peak_filtered")
+
+
+def assert_issue_metrics_pass(result) -> None:
+    """Every metric of ``result`` (``compare.metrics.compare``) in ISSUE_FAMILIES was judged,
+    all of them present, and all pass."""
+    named = [m for m in result.metrics if m.family in ISSUE_FAMILIES]
+    assert {m.family for m in named} == set(ISSUE_FAMILIES)
+    assert all(m.verdict in ("pass", "fail") for m in named)
+    assert all(m.verdict == "pass" for m in named), [
+        (m.name, m.value, m.reference, m.diff, m.tolerance) for m in named
+        if m.verdict != "pass"]

@@ -10,10 +10,9 @@ from compare import bench_error, bench_report, cases
 from compare.metrics import compare, load_tolerances
 from compare.series import read_csv, read_json
 
-from compare_util import flume_series, write_run
+from compare_util import assert_issue_metrics_pass, flume_series, write_run
 
 SHIPPED = B.BASELINES  # the package's own store, before any test points it elsewhere
-ISSUE_FAMILIES = ("front.rel_l2", "depth.rms", "depth.peak", "pressure.peak_filtered")
 
 
 @pytest.fixture
@@ -37,7 +36,7 @@ def test_a_rerun_is_stored_beside_the_baseline_and_read_back(store, tmp_path):
     rows = bench_error.vof_rank_runs("slope20_h5")
     assert [(r["ranks"], r["wall_time_s"]) for r in rows] == [(1, 300.0)]
     assert rows[0]["errors"]["front_l2"] > 0.01  # a 5 % slower front is seen
-    table = bench_error.vof_rows((), 1.0)  # part 4: the reference, then its rerun
+    table = bench_error.vof_rows((), 1.0, rows)  # part 4: the reference, then its rerun
     assert [r["ranks"] for r in table] == [2, 1]
     assert "| vof (rerun of the reference) | 5.00 | 1000 | 1 | 1 | 300.0 |" in "\n".join(
         bench_report.error_section({"slope20_h5": table}, None))
@@ -95,10 +94,7 @@ def serial_against_baseline():
 def test_the_serial_rerun_matches_the_two_rank_baseline(serial_against_baseline):
     """Measured: front L2 0.10 %, depth RMS 2.1 / 2.7 / 2.7 % and peaks 0.05 / 0.09 / 0.9 %
     at X1-X3, filtered window peak 1.1 %."""
-    named = [m for m in serial_against_baseline.metrics if m.family in ISSUE_FAMILIES]
-    assert {m.family for m in named} == set(ISSUE_FAMILIES)
-    assert all(m.verdict == "pass" for m in named), [
-        (m.name, m.diff, m.tolerance) for m in named if m.verdict != "pass"]
+    assert_issue_metrics_pass(serial_against_baseline)
 
 
 @SERIAL

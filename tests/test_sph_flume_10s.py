@@ -37,11 +37,11 @@ from compare.series import Series, read_csv, read_json
 from compare.sph_adapter import probes_of, scene_of
 from sph.solver import Solver
 
+from compare_util import assert_issue_metrics_pass
+
 T_END = 10.0
 EXPLICIT = Path(__file__).parent / "data" / "slope20_h5_explicit_1cm"
 EXPLICIT_6MM = Path(__file__).parent / "data" / "slope20_h5_explicit_6mm"  # the default dx
-# what issue 5 asks the faster method to keep: front, depth at X1-X3, peak obstacle pressure
-ISSUE_FAMILIES = ("front.rel_l2", "depth.rms", "depth.peak", "pressure.peak_filtered")
 
 
 def _run_10s(overrides: dict) -> tuple:
@@ -62,15 +62,6 @@ def _against(run: tuple, stored: Path):
     case, _, series = run
     return compare(series, read_csv(stored / "series.csv.gz"), case, load_tolerances("scheme"),
                    labels=("implicit", "explicit"))
-
-
-def _assert_issue_metrics_pass(result) -> None:
-    named = [m for m in result.metrics if m.family in ISSUE_FAMILIES]
-    assert {m.family for m in named} == set(ISSUE_FAMILIES)
-    assert all(m.verdict in ("pass", "fail") for m in named)
-    assert all(m.verdict == "pass" for m in named), [
-        (m.name, m.value, m.reference, m.diff, m.tolerance) for m in named
-        if m.verdict != "pass"]
 
 
 @pytest.mark.slow
@@ -104,7 +95,7 @@ def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explici
     """The observables issue 5 names: front, depth at X1-X3, peak obstacle pressure.
     Measured (dx = 1 cm, 10 s): front L2 0.58 %, depth RMS 2.8-3.9 % and peaks 0.3-3.2 % at
     X1-X3, filtered window peak 5.1 %."""
-    _assert_issue_metrics_pass(against_explicit)
+    assert_issue_metrics_pass(against_explicit)
 
 
 @pytest.mark.slow
@@ -118,7 +109,7 @@ def test_at_the_default_resolution_too():
     assert stored["dx"] == run[0].sph.dx  # the default resolution, as stored
     assert stored["limit_steps"]["viscous"] > 0.9 * stored["steps"]
     assert run[1].limit_steps["acoustic"] > 0.9 * run[1].steps
-    _assert_issue_metrics_pass(_against(run, EXPLICIT_6MM))
+    assert_issue_metrics_pass(_against(run, EXPLICIT_6MM))
 
 
 @pytest.mark.slow
