@@ -10,10 +10,11 @@ quantity) beside a log-log plot of run time against error (``benchmarks/bench_er
 
 Parts (``--parts``): ``cost`` (ns per particle-step of ``slope20_h5``, 1 and 2 threads,
 explicit and implicit viscosity, peak RSS), ``pysph`` (PySPH's ``dam_break_2d`` WCSPH against
-our ``dambreak_water`` on PySPH's tank), ``solution`` (``slope20_h5`` for 10 s at dx = 6 mm;
-not in ``--quick``), ``error`` (run time against error, ``compare.bench_error``) and
-``specialise`` (the step loop specialised to the scene's switches against the general one,
-1 thread, with a bit-for-bit check of the results, ``compare.bench_specialise``).
+our ``dambreak_water`` on PySPH's tank), ``solution`` (``slope20_h5`` and ``slope20_h0`` for
+10 s at dx = 6 mm, against VOF's stored times; not in ``--quick``), ``error`` (run time
+against error, ``compare.bench_error``) and ``specialise`` (the step loop specialised to the
+scene's switches against the general one, 1 thread, with a bit-for-bit check of the results,
+``compare.bench_specialise``).
 """
 from __future__ import annotations
 
@@ -40,6 +41,9 @@ PYSPH_PYTHON = os.environ.get("COMPARE_PYSPH_PYTHON", "/work/venvs/pysph/bin/pyt
 PYSPH_DRIVER = Path(__file__).resolve().parents[1] / "benchmarks" / "pysph_dam_break.py"
 # (case, dx): dambreak_water at a / 38 (38 x 76 = 2,888 fluid particles), slope20_h5 coarse
 SPECIALISE_CASES = (("dambreak_water", 0.0015), ("slope20_h5", 0.01))
+# part 3: the default case, and the one whose front agrees with VOF's (issue 5's one-fifth
+# target is judged on it: slope20_h5's front lags interFoam's, docs/front_lag.md)
+SOLUTION_CASES = ("slope20_h5", "slope20_h0")
 
 
 @dataclass
@@ -61,6 +65,7 @@ class Plan:
     specialise_cases: tuple[tuple[str, float], ...] = SPECIALISE_CASES
     specialise_pset: float = 1.0e6  # particle-steps per timed block of the specialise part
     specialise_blocks: int = 3      # timed blocks per child of the specialise part
+    solution_cases: tuple[str, ...] = SOLUTION_CASES
     log: list[str] = field(default_factory=list)
 
     @classmethod
@@ -203,32 +208,9 @@ def bench_cost(plan: Plan) -> list[dict[str, Any]]:
     return rows
 
 
-def bench_solution(plan: Plan, work: Path) -> dict[str, Any]:
-    """slope20_h5 for 10 s at dx = 6 mm (implicit viscosity, all threads), the VOF
-    baseline's recorded wall time and those of its stored reruns on other rank counts."""
-    from .bench_error import slope_errors, vof_baseline_meta, vof_rank_runs
-    out: dict[str, Any] = {"vof": vof_baseline_meta(), "vof_reruns": vof_rank_runs()}
-    if "solution" not in plan.parts:
-        out["sph"] = None
-        return out
-    over = {"sph.viscous_scheme": "implicit", "run.snapshot_interval": 0.0}
-    # a short run of the case itself: its probes make a variant the step-only warm-up lacks
-    warm_up(plan, "slope20_h5", {**over, "run.t_end": 0.01}, run_in=work / "warm_solution")
-    spec = {"mode": "run", "case": "slope20_h5", "threads": max(plan.threads),
-            "overrides": over, "out": str(work / "solution_slope20_h5")}
-    r = sph_child(spec, timeout=4 * 3600)
-    out["sph"] = r["result"] if r["ok"] else {"error": r["error"]}
-    if r["ok"]:
-        out["sph"]["rss_mb"] = r["rss_kb"] / 1024
-        out["sph"]["errors"] = slope_errors(work / "solution_slope20_h5", "slope20_h5")
-    say(plan, f"solution slope20_h5 10 s: {r['result']['wall_time_s']:.0f} s" if r["ok"]
-        else f"solution FAILED: {r['error']}")
-    return out
-
-
 def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
     """Run the parts of ``plan`` and write BENCHMARKS.md, benchmarks.csv and the plot."""
-    from . import bench_error, bench_pysph, bench_report, bench_specialise
+    from . import bench_error, bench_pysph, bench_report, bench_solution, bench_specialise
     started = time.time()
     load_before = os.getloadavg()
     results: dict[str, Any] = {"plan": plan, "started": started, "load_before": load_before}
@@ -237,10 +219,10 @@ def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
         if "cost" in plan.parts:
             results["cost"] = bench_cost(plan)
         if "solution" in plan.parts or "error" in plan.parts:
-            results["solution"] = bench_solution(plan, work)
+            results["solution"] = bench_solution.bench_solution(plan, work)
         if "error" in plan.parts:
-            results["error"] = bench_error.bench_error(plan, work,
-                                                       results["solution"]["vof_reruns"])
+            reruns = results["solution"].get("slope20_h5", {}).get("vof_reruns", [])
+            results["error"] = bench_error.bench_error(plan, work, reruns)
         if "pysph" in plan.parts:
             results["pysph"] = bench_pysph.bench_pysph(plan, work)
         if "specialise" in plan.parts:

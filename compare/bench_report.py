@@ -142,55 +142,6 @@ def pysph_section(res: dict[str, Any]) -> list[str]:
     return out
 
 
-def solution_section(res: dict[str, Any] | None) -> list[str]:
-    """Markdown of part 3."""
-    out = ["## 3. Time to solution, `slope20_h5`, 10 s", ""]
-    if res is None:
-        return out + ["Not run.", ""]
-    sph = res.get("sph")
-    if sph is None:
-        out.append("- SPH (dx = 6 mm, 10 s): not run in `--quick` (run `compare bench` without "
-                   "it, or `--parts solution`).")
-    elif "error" in sph:
-        out.append(f"- SPH: failed: {sph['error']}")
-    else:
-        err = ", ".join(f"{k} {_f(v)}" for k, v in sph.get("errors", {}).items())
-        load = sph.get("kernel_load_s")
-        load = "" if load is None else (f" (stepping and probes; loading or compiling the "
-                                        f"kernels took {load:.1f} s more)")
-        out.append(f"- SPH, dx = 6 mm, implicit viscosity, {sph['threads']} threads: "
-                   f"{sph['wall_time_s']:.0f} s wall{load}, {sph['steps']} steps, binding limit "
-                   f"{sph['binding_limit']}, peak RSS {sph['rss_mb']:.0f} MB; against the VOF "
-                   f"reference: {err}.")
-    v = res["vof"]
-    out.append(f"- VOF (stored baseline, dx = {1e3 * v['dx']:g} mm, {v['cells']} cells, "
-               f"{v['ranks']} ranks): {v['wall_time_s']:.0f} s wall ({v['wall_time_s'] / 60:.1f} "
-               f"min) for {v['t_end']:g} s, {v['steps']} steps, read from "
-               "`compare/baselines/slope20_h5/foam/run.json` (not rerun here).")
-    reruns = res.get("vof_reruns") or []
-    for r in reruns:
-        err = ", ".join(f"{k} {_f(e)}" for k, e in r["errors"].items())
-        info = r.get("rerun") or {}
-        when, cpu = info.get("stored_utc", "")[:10], info.get("cpu", "")
-        out.append(f"- VOF rerun of the same case, {r['ranks']} rank(s): {r['wall_time_s']:.0f} s "
-                   f"wall ({r['wall_time_s'] / 60:.1f} min), {r['steps']} steps (stored "
-                   f"{when} from a run on {cpu or 'an unrecorded CPU'}, `{r['source']}`, not "
-                   f"rerun here); its observables against the baseline: {err}.")
-    by = {r["ranks"]: r["wall_time_s"] for r in reruns}
-    if 1 in by and len(by) > 1:  # each rerun says where it ran (listed above)
-        out.append("- VOF speed-up over the serial rerun: " + ", ".join(
-            f"{n} ranks {by[1] / w:.2f}" for n, w in sorted(by.items()) if n != 1) + ".")
-    if sph is not None and "error" not in sph:
-        walls = [("the baseline", v["wall_time_s"], v["ranks"])] + [
-            ("its rerun", r["wall_time_s"], r["ranks"]) for r in reruns]
-        out.append("- SPH wall time over VOF's (issue 5: at most 0.2): " + ", ".join(
-            f"{sph['wall_time_s'] / w:.3f} ({what}, {n} rank(s))" for what, w, n in walls) + ".")
-    if not any(r["ranks"] == 1 for r in reruns):
-        out.append("- Serial VOF: not stored (`python -m compare.foam_baselines --rerun --np 1 "
-                   "--runs DIR slope20_h5`, about an hour).")
-    return out + [""]
-
-
 def error_section(res: dict[str, Any], png: str | None) -> list[str]:
     """Markdown of part 4."""
     out = ["## 4. Run time against error", ""]
@@ -324,17 +275,19 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
                   "cpu_ns_per_particle_step", "wall_per_sim_s"):
             if q in r:
                 add("pysph", "dam_break_2d", r["code"], cfg, r["threads"], q, r[q])
-    sol = (results.get("solution") or {}).get("sph")
-    if sol and "error" not in sol:
-        add("solution", "slope20_h5", "sph", "dx=0.006", sol["threads"], "wall_s",
-            sol["wall_time_s"])
-    vof = (results.get("solution") or {}).get("vof")
-    if vof:
-        add("solution", "slope20_h5", "vof", f"dx={vof['dx']}", vof["ranks"], "wall_s",
-            vof["wall_time_s"])
-    for r in (results.get("solution") or {}).get("vof_reruns") or []:
-        add("solution", "slope20_h5", "vof_rerun", f"dx={r['dx']}", r["ranks"], "wall_s",
-            r["wall_time_s"])
+    for case, res in (results.get("solution") or {}).items():
+        sol, vof = res.get("sph"), res.get("vof")
+        if sol and "error" not in sol:
+            add("solution", case, "sph", "dx=0.006", sol["threads"], "wall_s",
+                sol["wall_time_s"])
+            for k, v in (sol.get("errors") or {}).items():
+                add("solution", case, "sph", "dx=0.006", sol["threads"], k, v)
+        if vof:
+            add("solution", case, "vof", f"dx={vof['dx']}", vof["ranks"], "wall_s",
+                vof["wall_time_s"])
+        for r in res.get("vof_reruns") or []:
+            add("solution", case, "vof_rerun", f"dx={r['dx']}", r["ranks"], "wall_s",
+                r["wall_time_s"])
     for case, rs in (results.get("error") or {}).items():
         for r in rs:
             if r.get("ok"):
@@ -391,6 +344,7 @@ def write(results: dict[str, Any], out: Path) -> dict[str, Any]:
     if "pysph" in results:
         md += pysph_section(results["pysph"])
     if "solution" in results:
+        from .bench_solution import solution_section  # it imports this module's helpers
         md += solution_section(results["solution"])
     if results.get("error"):
         md += error_section(results["error"], png)

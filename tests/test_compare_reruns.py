@@ -1,8 +1,9 @@
 """VOF reruns of a baseline's case on other rank counts (``foam_np<N>/``): stored only for the
-baseline's own case and full time, read back with their observables against the baseline, and
-reported as time to solution. The stored serial rerun of slope20_h5 agrees with its 2-rank
-baseline within the [scheme] tolerances (a fifth of the cross-code ones): the baseline's key
-leaves ``foam.ranks`` out, and this is what entitles it to."""
+baseline's own case and full time, read back with their observables against the baseline
+(part 3 of the bench reports them: tests/test_compare_bench_solution.py). The stored serial
+rerun of slope20_h5 agrees with its 2-rank baseline within the [scheme] tolerances (a fifth of
+the cross-code ones): the baseline's key leaves ``foam.ranks`` out, and this is what entitles
+it to."""
 import pytest
 
 from compare import baseline as B
@@ -56,24 +57,6 @@ def test_a_rerun_of_another_case_or_a_shorter_time_is_refused(store, tmp_path):
     with pytest.raises(B.BaselineError, match="not foam"):
         B.store_rank_run(case, sph)
     assert not (store / "slope20_h5").exists()
-
-
-def test_report_gives_each_rerun_its_wall_time_and_the_speed_up():
-    res = {"sph": {"wall_time_s": 200.0, "threads": 2, "steps": 10, "binding_limit": "acoustic",
-                   "rss_mb": 100.0, "errors": {}},
-           "vof": {"dx": 0.005, "cells": 100, "ranks": 2, "wall_time_s": 2000.0, "t_end": 10.0,
-                   "steps": 5},
-           "vof_reruns": [{"ranks": 1, "wall_time_s": 3000.0, "steps": 6, "source": "s1",
-                           "errors": {"front_l2": 0.001}, "rerun": {"cpu": "CPU X"}},
-                          {"ranks": 2, "wall_time_s": 2000.0, "steps": 5, "source": "s2",
-                           "errors": {"front_l2": 0.0}, "rerun": {}}]}
-    text = "\n".join(bench_report.solution_section(res))
-    assert "1 rank(s): 3000 s wall (50.0 min)" in text and "CPU X" in text
-    assert "2 ranks 1.50" in text
-    assert "0.100 (the baseline, 2 rank(s)), 0.067 (its rerun, 1 rank(s))" in text
-    assert "Serial VOF: not stored" not in text
-    res["vof_reruns"] = res["vof_reruns"][1:]
-    assert "Serial VOF: not stored" in "\n".join(bench_report.solution_section(res))
 
 
 SERIAL = pytest.mark.skipif(not (SHIPPED / "slope20_h5" / "foam_np1" / "run.json").is_file(),
