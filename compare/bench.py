@@ -10,11 +10,11 @@ quantity) beside a log-log plot of run time against error (``benchmarks/bench_er
 
 Parts (``--parts``): ``cost`` (ns per particle-step of ``slope20_h5``, 1 and 2 threads,
 explicit and implicit viscosity, peak RSS), ``pysph`` (PySPH's ``dam_break_2d`` WCSPH against
-our ``dambreak_water`` on PySPH's tank), ``solution`` (``slope20_h5`` and ``slope20_h0`` for
-10 s at dx = 6 mm, against VOF's stored times; not in ``--quick``), ``error`` (run time
-against error, ``compare.bench_error``) and ``specialise`` (the step loop specialised to the
-scene's switches against the general one, 1 thread, with a bit-for-bit check of the results,
-``compare.bench_specialise``).
+our ``dambreak_water`` on PySPH's tank), ``solution`` (``slope20_h5`` for 10 s at dx = 6 mm,
+``slope20_h0`` at 6, 8 and 10 mm, against VOF's stored times; not in ``--quick``; see
+``compare.bench_solution``), ``error`` (run time against error, ``compare.bench_error``) and
+``specialise`` (the step loop specialised to the scene's switches against the general one,
+1 thread, with a bit-for-bit check of the results, ``compare.bench_specialise``).
 """
 from __future__ import annotations
 
@@ -41,9 +41,10 @@ PYSPH_PYTHON = os.environ.get("COMPARE_PYSPH_PYTHON", "/work/venvs/pysph/bin/pyt
 PYSPH_DRIVER = Path(__file__).resolve().parents[1] / "benchmarks" / "pysph_dam_break.py"
 # (case, dx): dambreak_water at a / 38 (38 x 76 = 2,888 fluid particles), slope20_h5 coarse
 SPECIALISE_CASES = (("dambreak_water", 0.0015), ("slope20_h5", 0.01))
-# part 3: the default case, and the one whose front agrees with VOF's (issue 5's one-fifth
-# target is judged on it: slope20_h5's front lags interFoam's, docs/front_lag.md)
-SOLUTION_CASES = ("slope20_h5", "slope20_h0")
+# part 3, (case, spacings): the default case at its own spacing, and the case whose front
+# agrees with VOF's (slope20_h5's lags interFoam's, docs/front_lag.md) at three, for issue 5's
+# one-fifth target, an agreement at a cost
+SOLUTION_CASES = (("slope20_h5", (0.006,)), ("slope20_h0", (0.006, 0.008, 0.01)))
 
 
 @dataclass
@@ -65,7 +66,7 @@ class Plan:
     specialise_cases: tuple[tuple[str, float], ...] = SPECIALISE_CASES
     specialise_pset: float = 1.0e6  # particle-steps per timed block of the specialise part
     specialise_blocks: int = 3      # timed blocks per child of the specialise part
-    solution_cases: tuple[str, ...] = SOLUTION_CASES
+    solution_cases: tuple[tuple[str, tuple[float, ...]], ...] = SOLUTION_CASES
     log: list[str] = field(default_factory=list)
 
     @classmethod

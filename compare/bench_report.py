@@ -276,12 +276,13 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
             if q in r:
                 add("pysph", "dam_break_2d", r["code"], cfg, r["threads"], q, r[q])
     for case, res in (results.get("solution") or {}).items():
-        sol, vof = res.get("sph"), res.get("vof")
-        if sol and "error" not in sol:
-            add("solution", case, "sph", "dx=0.006", sol["threads"], "wall_s",
-                sol["wall_time_s"])
-            for k, v in (sol.get("errors") or {}).items():
-                add("solution", case, "sph", "dx=0.006", sol["threads"], k, v)
+        vof = res.get("vof")
+        for sol in res.get("sph") or []:
+            if "error" not in sol:
+                cfg = f"dx={sol['dx']:g}"
+                add("solution", case, "sph", cfg, sol["threads"], "wall_s", sol["wall_time_s"])
+                for k, v in (sol.get("errors") or {}).items():
+                    add("solution", case, "sph", cfg, sol["threads"], k, v)
         if vof:
             add("solution", case, "vof", f"dx={vof['dx']}", vof["ranks"], "wall_s",
                 vof["wall_time_s"])
