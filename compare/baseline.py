@@ -195,19 +195,32 @@ def store_rank_run(case: Case, run_dir: Path, root: Path | None = None) -> Path:
     dest = folder(case.name, "foam", root).with_name(f"foam_np{int(meta['ranks'])}")
     _write_run(dest, run_dir, "rerun.json", {
         "case": case.name, "ranks": meta["ranks"], "wall_time_s": meta["wall_time_s"],
-        "cpu": _cpu_model(), "cores": os.cpu_count()})
+        "cpu": cpu_model(), "cores": os.cpu_count()})
     return dest
 
 
-def _cpu_model() -> str:
-    """The CPU's model name (Linux), or '' where /proc/cpuinfo does not say."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return ""
+def cpu_model(cpuinfo: str | None = None) -> str:
+    """The CPU's model name with its family and model numbers, from ``cpuinfo`` (by default
+    /proc/cpuinfo, Linux), or '' where it does not say. Virtual machines may show a bare "AMD
+    EPYC" for several generations (family 23 is Zen 2, 25 Zen 3): the numbers tell them
+    apart."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return ""
+    fields: dict[str, str] = {}
+    for line in cpuinfo.splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip()
+        if key in ("model name", "cpu family", "model") and key not in fields:
+            fields[key] = value.strip()
+        if not line.strip() and fields:  # the first processor's block is enough
+            break
+    name = fields.get("model name", "")
+    if name and "cpu family" in fields:
+        name += f" (family {fields['cpu family']}, model {fields.get('model', '?')})"
+    return name
 
 
 def replace_dir(new: Path, dest: Path) -> None:

@@ -45,15 +45,8 @@ def _clean(text: str, n: int) -> str:
 
 
 def _machine() -> str:
-    cpu = "?"
-    try:
-        for ln in Path("/proc/cpuinfo").read_text().splitlines():
-            if ln.startswith("model name"):
-                cpu = ln.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}"
+    from .baseline import cpu_model
+    return f"{os.cpu_count()} cores ({cpu_model() or '?'}), Python {platform.python_version()}"
 
 
 def _commit() -> str:

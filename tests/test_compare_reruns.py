@@ -32,7 +32,8 @@ def test_a_rerun_is_stored_beside_the_baseline_and_read_back(store, tmp_path):
                     ranks=1, wall_time_s=300.0)
     dest = B.store_rank_run(case, run)
     assert dest == store / "slope20_h5" / "foam_np1"
-    assert read_json(dest / "rerun.json")["wall_time_s"] == 300.0
+    info = read_json(dest / "rerun.json")
+    assert info["wall_time_s"] == 300.0 and info["cpu"] == B.cpu_model()
     assert (store / "slope20_h5" / "foam" / "run.json").is_file()  # the baseline is kept
     rows = bench_error.vof_rank_runs("slope20_h5")
     assert [(r["ranks"], r["wall_time_s"]) for r in rows] == [(1, 300.0)]
@@ -57,6 +58,14 @@ def test_a_rerun_of_another_case_or_a_shorter_time_is_refused(store, tmp_path):
     with pytest.raises(B.BaselineError, match="not foam"):
         B.store_rank_run(case, sph)
     assert not (store / "slope20_h5").exists()
+
+
+def test_the_cpu_is_named_with_its_family_and_model():
+    info = ("processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\nmodel\t\t: 1\n"
+            "model name\t: AMD EPYC\n\nprocessor\t: 1\ncpu family\t: 23\n")
+    assert B.cpu_model(info) == "AMD EPYC (family 25, model 1)"
+    assert B.cpu_model("model name\t: Some CPU\n") == "Some CPU"
+    assert B.cpu_model("") == ""
 
 
 SERIAL = pytest.mark.skipif(not (SHIPPED / "slope20_h5" / "foam_np1" / "run.json").is_file(),
@@ -91,8 +100,9 @@ def test_the_serial_rerun_within_every_scheme_tolerance(serial_against_baseline)
 
 
 def test_the_two_rank_rerun_reproduces_its_baseline_row_for_row():
-    """interFoam on the same mesh and ranks is deterministic: slope20_h0's rerun (2026-12-17,
-    its baseline 2026-12-13, the harness changed in between) holds every row of the baseline
+    """interFoam on the same mesh and ranks is deterministic: slope20_h0's rerun (2026-12-21
+    on an AMD Zen 3 VM; its baseline 2026-12-13 on another VM, the harness changed in between;
+    a rerun of 2026-12-17 on a Zen 2 VM did the same) holds every row of the baseline
     unchanged. (slope20_h5's did too, plus the rows of the obstacle section Xobs, a probe
     added after its first baseline was made: this test checked it at acf222f; the rerun has
     been slope20_h5's baseline since, so the two are the same files now.)"""
