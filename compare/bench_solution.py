@@ -64,7 +64,7 @@ def case_solution(plan: bench.Plan, work: Path, case: str, dxs: tuple[float, ...
 
 def solution_section(res: dict[str, dict[str, Any]] | None) -> list[str]:
     """Markdown of part 3: one subsection per case (``bench_solution``'s results)."""
-    out = ["## 3. Time to solution, 10 s at dx = 6 mm", ""]
+    out = ["## 3. Time to solution, 10 s, against VOF's", ""]
     if res is None:
         return out + ["Not run.", ""]
     for case, r in res.items():
