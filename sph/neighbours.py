@@ -42,6 +42,35 @@ def build_cells(x, y, n, grid):
     return cell_of, start, order
 
 
+@njit(cache=True)
+def column_order(x, y, cell, period):
+    """The particles in cell order, column by column (cells of side >= ``cell``, x-major; a
+    counting sort, O(N)): neighbours then sit close together in memory.
+
+    A flume's particles start in such an order (lattice columns), but the shear flow lets the
+    surface overtake the bed, so that a particle's neighbours spread over the arrays: at t = 2
+    s of slope20_h5 (dx = 6 mm), put back in this order, a step took 0.875 instead of 1.024
+    ms on 2 threads (1.66 against 1.73 on 1), and a random order 1.13.
+    """
+    grid = make_grid(x, y, cell, period)
+    x0, y0, sx, sy = grid[0], grid[1], grid[2], grid[3]
+    ncx, ncy = int(grid[4]), int(grid[5])
+    n = x.shape[0]
+    key = np.empty(n, dtype=np.int64)
+    counts = np.zeros(ncx * ncy + 1, dtype=np.int64)
+    for i in range(n):
+        ix = min(max(int((x[i] - x0) / sx), 0), ncx - 1)
+        iy = min(max(int((y[i] - y0) / sy), 0), ncy - 1)
+        key[i] = ix * ncy + iy
+        counts[key[i] + 1] += 1
+    fill = np.cumsum(counts)[:-1]
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[key[i]]] = i
+        fill[key[i]] += 1
+    return order
+
+
 @njit(cache=True, inline="always")
 def neighbour_cell(c, di, dj, grid):
     """Index of the cell offset by (di, dj) from cell c, or -1 outside a non-periodic grid."""

@@ -80,6 +80,7 @@ class RunResult:
     dt_min: float
     dt_max: float
     extra: dict = field(default_factory=dict)
+    ids: np.ndarray | None = None  # each particle's index in the scene (the loop reorders them)
 
 
 class Solver:
@@ -121,6 +122,8 @@ class Solver:
         self.u, self.v = scene.u.astype(float).copy(), scene.v.astype(float).copy()
         self.rho, self.m = scene.rho.astype(float).copy(), scene.mass.astype(float).copy()
         self.rho_acc = np.zeros_like(self.rho)
+        # each particle's index in the scene: the step loop reorders the particles
+        self.ids = np.arange(len(self.x), dtype=np.int64)
         self.work = self._work_arrays()
         self.lists = st.list_state(len(self.x))  # kept across calls and in checkpoints
         self.rows: list[Row] = []
@@ -142,6 +145,8 @@ class Solver:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        if "ids" not in state:  # a checkpoint from before the particles were reordered
+            self.ids = np.arange(len(self.x), dtype=np.int64)
         self.work = self._work_arrays()
         if self.lists[4].ndim != 1:  # a checkpoint from before the packed candidate list
             fresh = st.list_state(len(self.x))
@@ -165,7 +170,7 @@ class Solver:
     def _step_args(self, t_stop: float, max_steps: int) -> tuple:
         return (*self._arrays(), self.prm, self.flg, self.rheo, *self.walls, self.cnt,
                 self.acc, float(t_stop), float(self.scene.t_end), int(max_steps), self.work,
-                self.lists, self.win, self.wbuf)
+                self.lists, self.win, self.wbuf, self.ids)
 
     def _state_args(self) -> tuple:
         return (*self._arrays(), self.prm, self.rheo, *self.walls, self.cnt, self.acc,
@@ -235,7 +240,7 @@ class Solver:
     def _remove(self, gone: np.ndarray) -> None:
         self.mass_out += float(self.m[gone].sum())
         keep = ~gone
-        for name in ("x", "y", "u", "v", "rho", "m", "rho_acc"):
+        for name in ("x", "y", "u", "v", "rho", "m", "rho_acc", "ids"):
             setattr(self, name, getattr(self, name)[keep])
         self._forget_list()
         du, dv = self.lists[6:]
@@ -321,7 +326,8 @@ class Solver:
                           "clamped_deep": int(self.cnt[st.DEEP]),
                           "viscous_solver_iterations": int(self.cnt[st.ITERS]),
                           "viscous_solves_capped": int(self.cnt[st.CAPPED]),
-                          "neighbour_list_builds": int(self.cnt[st.REBUILDS])})
+                          "neighbour_list_builds": int(self.cnt[st.REBUILDS])},
+                         self.ids.copy())
 
 
 def run(scene: Scene, probes: list[Probe], threads: int = 0, progress: bool = False,

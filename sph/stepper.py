@@ -49,7 +49,7 @@ from .forces import (MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anch
 from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
                      with_ghosts)
 from .implicit import solve, start, viscous_system
-from .neighbours import sorted_cells
+from .neighbours import column_order, sorted_cells
 from .probes import window_sample
 from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
 from .verlet import MAX_CANDIDATES, build, moved_beyond, neighbourhood_from_list
@@ -215,6 +215,18 @@ def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex,
     return X, Y, U, V, R, P, M, grid, start, order, mu_all, txx, txy, tyy, mu_big, gh, US, VS
 
 
+@njit(cache=True)
+def reorder(order, x, y, u, v, rho, m, rho_acc, du, dv, ids):
+    """Permute every per-particle array alike, in place: particle k takes particle
+    ``order[k]``'s state (with its implicit-solve corrections and its id)."""
+    for arr in (x, y, u, v, rho, m, rho_acc):
+        arr[:] = arr[order]
+    for k in range(du.shape[0]):
+        du[k, :] = du[k][order]
+        dv[k, :] = dv[k][order]
+    ids[:] = ids[order]
+
+
 @njit(cache=True, parallel=True)
 def clamp(x, y, u, v, prm, flg, rects, scheme):
     """Push particles that crossed a wall or entered an obstacle back out; returns the count
@@ -313,7 +325,7 @@ def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
 
 @njit(cache=True, parallel=True)
 def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
-              cnt, acc, t_stop, t_cut, max_steps, work, lists, win, wbuf, scheme):
+              cnt, acc, t_stop, t_cut, max_steps, work, lists, win, wbuf, ids, scheme):
     """Advance until the first step that ends at or after ``t_stop`` (probes then read the state
     at that step's time), ``max_steps`` steps, an outflow crossing, a non-finite state or a
     full window buffer; the step that would pass ``t_cut`` (the end of the run) is shortened
@@ -325,6 +337,11 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     ``viscous_solve`` are called, not inlined: numba compiles each on its own (for the literal
     switch word it is passed; the solve once for every implicit scene), which cut a cold
     compile of the flume's kernels by a third; ``rates`` stays inlined, faster so (README).
+
+    When the Verlet list is rebuilt because particles moved (with a skin), they are first put
+    back in column order (``neighbours.column_order``; ``ids`` follows them): the flow shears
+    their neighbours apart in memory. The order depends only on the state, so how a run is
+    cut into calls still changes no bit of it.
 
     ``lists`` is the state of ``list_state``; the last corrections are updated in place.
     Returns (reason, number of ghosts at the last step, the new ghost pool, its slots, the
@@ -344,7 +361,13 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         sample = (scheme & WINDOW) != 0 and acc[T] >= win[W_NEXT] - 1e-9
         if sample and win[W_COUNT] >= wbuf.shape[0]:
             return WINDOW_FULL, ng_last, pool, slot, x_ref, y_ref, cand, cand_off
-        if x_ref.shape[0] != nf or moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
+        rebuild = x_ref.shape[0] != nf
+        if not rebuild and moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
+            rebuild = True
+            if skin > 0.0:  # (without a skin the list is rebuilt at every step)
+                reorder(column_order(x, y, 2.0 * prm[H], prm[PERIOD]), x, y, u, v, rho, m,
+                        rho_acc, du_last, dv_last, ids)
+        if rebuild:
             pool, cand, cand_off, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments,
                                                  concave, convex)
             if most_c > MAX_CANDIDATES or cand.shape[0] > nbr.shape[0]:

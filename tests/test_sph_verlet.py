@@ -132,11 +132,15 @@ def test_skin_changes_only_rounding(name, over, tol):
     assert fresh.ghosts_last == skin.ghosts_last > 0
     assert fresh.cnt[st.REBUILDS] == a.steps
     assert 1 <= skin.cnt[st.REBUILDS] < a.steps / 4
+    # with a skin the particles are put back in column order at the list's rebuilds; without
+    # one (rebuilt at every step) they keep the scene's: compared particle by particle
+    assert not np.array_equal(b.ids, np.arange(len(b.ids)))
+    ia, ib = np.argsort(a.ids), np.argsort(b.ids)
     for q in ("x", "y", "u", "v"):
-        va, vb = getattr(a, q), getattr(b, q)
+        va, vb = getattr(a, q)[ia], getattr(b, q)[ib]
         scale = np.abs(va).max()
         assert np.abs(va - vb).max() <= tol * scale, q
-    np.testing.assert_allclose(a.rho, b.rho, rtol=tol)
+    np.testing.assert_allclose(a.rho[ia], b.rho[ib], rtol=tol)
 
 
 def test_how_a_run_is_cut_into_calls_changes_no_bit():
