@@ -8,8 +8,8 @@ A baseline is keyed by a hash of what determines its results:
 
 Keys leave out what does not change a result: ``run.snapshot_interval`` (field dumps),
 ``foam.ranks`` and ``foam.write_interval`` (how a run is executed and how often full fields are
-written), ``sph.threads`` and ``sph.neighbour_skin`` (both change only the order of sums:
-``tests/test_sph_verlet.py``), and for the VOF side ``run.t_end``: a baseline run longer than the
+written), ``sph.threads``, ``sph.neighbour_skin`` and ``sph.reorder`` (they change only the order of
+sums: ``tests/test_sph_verlet.py``), and for the VOF side ``run.t_end``: a baseline run longer than the
 run it is compared with serves it over the common time (the comparison says so).
 
 The key is recomputed from the ``case_toml`` the adapters record in ``run.json``, so baselines
@@ -36,7 +36,7 @@ from .series import Series, atomic_copy, read_csv, read_json, write_json
 BASELINES = Path(os.environ.get("COMPARE_BASELINES") or Path(__file__).parent / "baselines")
 CODES = ("sph", "foam")
 IGNORED = {"run": ("snapshot_interval",), "foam": ("ranks", "write_interval"),
-           "sph": ("threads", "neighbour_skin")}
+           "sph": ("threads", "neighbour_skin", "reorder")}
 IGNORED_FOAM_ONLY = {"run": ("t_end",)}
 
 

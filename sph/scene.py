@@ -38,6 +38,8 @@ class Numerics:
     # Verlet-list skin in units of h (``sph.verlet``); 0 rebuilds the list at every step in
     # which a particle moved
     neighbour_skin: float = 0.3
+    # put the particles back in column order at the list's rebuilds (``stepper.run_steps``)
+    reorder: bool = False
 
     @property
     def h(self) -> float:

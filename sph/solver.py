@@ -102,8 +102,8 @@ class Solver:
                              d.length, d.height, d.length if d.periodic else 0.0,
                              float(num.smoothing_interval), num.density_diffusion,
                              num.neighbour_skin])
-        self.flg = np.array([d.upstream_wall, d.downstream_wall, d.top_wall, d.outflow],
-                            dtype=np.int64)
+        self.flg = np.array([d.upstream_wall, d.downstream_wall, d.top_wall, d.outflow,
+                             num.reorder], dtype=np.int64)
         # the obstacle-window probe is sampled inside the step loop (it is due every few steps)
         self.window = next((p for p in probes if isinstance(p, WindowProbe)), None)
         self.win = self.window.spec(num.dx) if self.window else np.zeros(7)
@@ -145,8 +145,9 @@ class Solver:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        if "ids" not in state:  # a checkpoint from before the particles were reordered
+        if "ids" not in state:  # a checkpoint from before the particles could be reordered
             self.ids = np.arange(len(self.x), dtype=np.int64)
+            self.flg = np.append(self.flg, 0)
         self.work = self._work_arrays()
         if self.lists[4].ndim != 1:  # a checkpoint from before the packed candidate list
             fresh = st.list_state(len(self.x))

@@ -35,7 +35,7 @@ Packed parameters (``prm``): h, c, rho0, p0, alpha, eta^2, gx, gy, cfl, force_fa
 viscous_factor, length, height, period, smoothing_interval, density diffusion delta,
 Verlet skin (in units of h).
 Flags (``flg``): upstream wall, downstream wall, top wall, outflow (runtime: cheap tests in
-the guard).
+the guard), reorder (``Numerics.reorder``).
 """
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ from .verlet import MAX_CANDIDATES, build, moved_beyond, neighbourhood_from_list
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA, SKIN = \
     range(17)
-UPSTREAM, DOWNSTREAM, TOP, OUTFLOW = range(4)
+UPSTREAM, DOWNSTREAM, TOP, OUTFLOW, REORDER = range(5)
 # counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound,
 # implicit-solve iterations (sum), solves that hit the iteration cap, clamps of particles
 # found deeper than CONTACT h inside a wall (crossings, not contact)
@@ -338,10 +338,10 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
     switch word it is passed; the solve once for every implicit scene), which cut a cold
     compile of the flume's kernels by a third; ``rates`` stays inlined, faster so (README).
 
-    When the Verlet list is rebuilt because particles moved (with a skin), they are first put
-    back in column order (``neighbours.column_order``; ``ids`` follows them): the flow shears
-    their neighbours apart in memory. The order depends only on the state, so how a run is
-    cut into calls still changes no bit of it.
+    With the reorder flag, when the Verlet list is rebuilt because particles moved (with a
+    skin), they are first put back in column order (``neighbours.column_order``; ``ids``
+    follows them): the flow shears their neighbours apart in memory. The order depends only on
+    the state, so how a run is cut into calls still changes no bit of it.
 
     ``lists`` is the state of ``list_state``; the last corrections are updated in place.
     Returns (reason, number of ghosts at the last step, the new ghost pool, its slots, the
@@ -364,7 +364,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         rebuild = x_ref.shape[0] != nf
         if not rebuild and moved_beyond(x, y, x_ref, y_ref, 0.5 * skin, prm[PERIOD]):
             rebuild = True
-            if skin > 0.0:  # (without a skin the list is rebuilt at every step)
+            if flg[REORDER] and skin > 0.0:  # (without a skin: rebuilt at every step)
                 reorder(column_order(x, y, 2.0 * prm[H], prm[PERIOD]), x, y, u, v, rho, m,
                         rho_acc, du_last, dv_last, ids)
         if rebuild:

@@ -125,15 +125,16 @@ def test_skin_changes_only_rounding(name, over, tol):
     """Same steps, same ghosts, the state equal to rounding: the pairs are the same, only their
     order within a particle's list differs. Without a skin the list is rebuilt at every step
     (every particle moves in every step), with one far less often."""
-    fresh = _solver(name, {**over, "sph.neighbour_skin": 0.0})
-    skin = _solver(name, {**over, "sph.neighbour_skin": 0.5})
+    fresh = _solver(name, {**over, "sph.neighbour_skin": 0.0, "sph.reorder": True})
+    skin = _solver(name, {**over, "sph.neighbour_skin": 0.5, "sph.reorder": True})
     a, b = fresh.run(), skin.run()
     assert a.steps == b.steps > 100
     assert fresh.ghosts_last == skin.ghosts_last > 0
     assert fresh.cnt[st.REBUILDS] == a.steps
     assert 1 <= skin.cnt[st.REBUILDS] < a.steps / 4
-    # with a skin the particles are put back in column order at the list's rebuilds; without
-    # one (rebuilt at every step) they keep the scene's: compared particle by particle
+    # with a skin (and sph.reorder) the particles are put back in column order at the list's
+    # rebuilds; without one (rebuilt at every step) they keep the scene's: compared particle
+    # by particle
     assert not np.array_equal(b.ids, np.arange(len(b.ids)))
     ia, ib = np.argsort(a.ids), np.argsort(b.ids)
     for q in ("x", "y", "u", "v"):
@@ -146,17 +147,27 @@ def test_skin_changes_only_rounding(name, over, tol):
 def test_how_a_run_is_cut_into_calls_changes_no_bit():
     """The Verlet list and the implicit solve's start outlive a call of the step loop: 40 steps
     in 20 calls build the list at the same steps as in one call, and end on the same state.
-    Particles removed between calls (as at the outflow) make the next step build again."""
-    over = {"sph.dx": 0.01, "run.t_end": 0.5}
+    Particles removed between calls (as at the outflow) make the next step build again. With
+    the particles reordered at the rebuilds too (``sph.reorder``)."""
+    over = {"sph.dx": 0.01, "run.t_end": 0.5, "sph.reorder": True}
     one, many = _solver("slope20_h5", over), _solver("slope20_h5", over)
+    for s in (one, many):  # the flow under way, the particles shuffled: for the reorder
+        s.advance_to(1.0, 300)
+        s._remove(np.random.default_rng(0).permutation(len(s.x)) == 0)  # (and a list rebuilt)
+        shuffle = np.random.default_rng(1).permutation(len(s.x))
+        for q in ("x", "y", "u", "v", "rho", "m", "rho_acc", "ids"):
+            setattr(s, q, getattr(s, q)[shuffle])
+        s.lists = (*s.lists[:6], s.lists[6][:, shuffle], s.lists[7][:, shuffle])
+    shuffled = one.ids.copy()
     one.advance_to(1.0, 40)
     for _ in range(20):
         many.advance_to(1.0, 2)
-    assert one.steps == many.steps == 40
-    assert one.cnt[st.REBUILDS] == many.cnt[st.REBUILDS] < 20
+    assert one.steps == many.steps == 340
+    assert one.cnt[st.REBUILDS] == many.cnt[st.REBUILDS] < 170
     assert one.cnt[st.ITERS] == many.cnt[st.ITERS] > 0
-    for q in ("x", "y", "u", "v", "rho"):
+    for q in ("x", "y", "u", "v", "rho", "ids"):
         np.testing.assert_array_equal(getattr(one, q), getattr(many, q))
+    assert not np.array_equal(one.ids, shuffled)  # reordered on the way
     built = many.cnt[st.REBUILDS]
     many._remove(np.arange(len(many.x)) == 0)
     many.advance_to(1.0, 1)
