@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from .baseline import cpu_model
 from .series import atomic_write_text
 
 TARGET_NS_BINGHAM_2T = 300.0  # issue 5: Bingham flume step <= 0.3 us per particle-step, 2 threads
@@ -45,7 +46,6 @@ def _clean(text: str, n: int) -> str:
 
 
 def _machine() -> str:
-    from .baseline import cpu_model
     return f"{os.cpu_count()} cores ({cpu_model() or '?'}), Python {platform.python_version()}"
 
 

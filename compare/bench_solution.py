@@ -42,11 +42,13 @@ def case_solution(plan: bench.Plan, work: Path, case: str, dxs: tuple[float, ...
     if "solution" not in plan.parts:
         return out
     out["sph"] = []
-    for dx in dxs:
+    for k, dx in enumerate(dxs):
         over = {"sph.dx": dx, "sph.viscous_scheme": "implicit", "run.snapshot_interval": 0.0}
         label = f"{case}_{1e3 * dx:g}mm"
-        # a short run of the case itself: its probes make a variant the step-only warm-up lacks
-        bench.warm_up(plan, case, {**over, "run.t_end": 0.01}, run_in=work / f"warm_{label}")
+        if k == 0:  # the compiled variants depend on the switches, not on dx: one warm-up
+            # a short run of the case itself: its probes make a variant the step-only
+            # warm-up lacks
+            bench.warm_up(plan, case, {**over, "run.t_end": 0.01}, run_in=work / f"warm_{case}")
         spec = {"mode": "run", "case": case, "threads": max(plan.threads), "overrides": over,
                 "out": str(work / f"solution_{label}")}
         r = bench.sph_child(spec, timeout=4 * 3600)

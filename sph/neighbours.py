@@ -53,21 +53,9 @@ def column_order(x, y, cell, period):
     ms on 2 threads (1.66 against 1.73 on 1), and a random order 1.13.
     """
     grid = make_grid(x, y, cell, period)
-    x0, y0, sx, sy = grid[0], grid[1], grid[2], grid[3]
-    ncx, ncy = int(grid[4]), int(grid[5])
-    n = x.shape[0]
-    key = np.empty(n, dtype=np.int64)
-    counts = np.zeros(ncx * ncy + 1, dtype=np.int64)
-    for i in range(n):
-        ix = min(max(int((x[i] - x0) / sx), 0), ncx - 1)
-        iy = min(max(int((y[i] - y0) / sy), 0), ncy - 1)
-        key[i] = ix * ncy + iy
-        counts[key[i] + 1] += 1
-    fill = np.cumsum(counts)[:-1]
-    order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        order[fill[key[i]]] = i
-        fill[key[i]] += 1
+    # build_cells' counting sort on the transposed grid: its rows are then the columns
+    columns = np.array([grid[1], grid[0], grid[3], grid[2], grid[5], grid[4], 0.0])
+    _, _, order = build_cells(y, x, x.shape[0], columns)
     return order
 
 

@@ -5,6 +5,7 @@ checked in tests): it returns the VOF baseline's own series, so that the verdict
 time ratio alone, or that series with its front shifted."""
 import csv
 import shutil
+from pathlib import Path
 
 import numpy as np
 
@@ -20,7 +21,7 @@ def _fake_child(walls, front_shift=None):
 
     def child(spec, timeout=7200.0):
         calls.append(spec)
-        case, out = spec["case"], bench.Path(spec["out"])
+        case, out = spec["case"], Path(spec["out"])
         key = (case, spec["overrides"]["sph.dx"])
         out.mkdir(parents=True, exist_ok=True)
         ref = B.folder(case, "foam")
