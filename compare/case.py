@@ -92,7 +92,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "density_diffusion": (float, 0.1, "delta-SPH density diffusion (Molteni 2009); 0 = paper"),
         "neighbour_skin": (float, 0.3, "Verlet-list skin in units of h (0 = the list rebuilt every step, at most 1)"),
         "ghost_velocity": (str, "split", "split (free-slip image in continuity; Adami 2012) | no_slip (paper)"),
-        "reorder": (bool, False, "put the particles back in column order at the Verlet list's rebuilds (faster on long flows; changes only the order of sums)"),
+        "reorder": (bool, True, "put the particles back in column order at the Verlet list's rebuilds (faster on long flows; changes only the order of sums)"),
         "threads": (int, 0, "numba threads; 0 = all cores"),
     },
     "foam": {

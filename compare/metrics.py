@@ -93,7 +93,7 @@ def load_tolerances(which: str = "cross", path: Path | None = None
     return out
 
 
-def _judge(m: Metric, tol: dict[str, dict[str, Any]]) -> Metric:
+def judge(m: Metric, tol: dict[str, dict[str, Any]]) -> Metric:
     """Fill ``diff`` (unless set), ``tolerance`` and ``verdict`` of a metric."""
     entry = tol.get(m.family)
     if m.diff is None and m.kind == "err" and m.value is not None:
@@ -165,7 +165,7 @@ def compare(run: Series, ref: Series, case: Case, tolerances: dict[str, dict[str
         ms += _pressure(run, ref, window)
         if case.has_obstacle:
             ms += _ratios(run, ref, run_h0, ref_h0, case, window, ctx, labels)
-    return Comparison([_judge(m, tolerances) for m in ms], ctx)
+    return Comparison([judge(m, tolerances) for m in ms], ctx)
 
 
 def _outflow_time(run: Series, ref: Series, case: Case, hi: float) -> float:

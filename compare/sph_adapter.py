@@ -140,7 +140,7 @@ def _save_failure(out: Path, case: Case, solver: Solver, writer: SnapshotWriter 
     num, rho0 = solver.scene.numerics, solver.scene.density
     p = num.background_pressure + num.sound_speed ** 2 * (solver.rho - rho0)
     write_vtu(out / "blowup.vtu", solver.x, solver.y, solver.u, solver.v, solver.rho, p,
-              solver.mu)
+              solver.mu, solver.ids)
     if writer:
         writer.close()
     failure = getattr(err, "failure", None)
@@ -195,7 +195,7 @@ def _run(case: Case, out: Path, progress: bool, resume: bool,
 
     def snap(solver: Solver, state) -> None:
         writer.write(solver.t, solver.x, solver.y, solver.u, solver.v, solver.rho,
-                     state.p[: state.nf], solver.mu)
+                     state.p[: state.nf], solver.mu, solver.ids)
 
     t0 = time.time()
     solver = solver or Solver(scene, probes, case.sph.threads)
@@ -211,7 +211,7 @@ def _run(case: Case, out: Path, progress: bool, resume: bool,
             _save_failure(out, case, solver, writer, e)
             raise RunFailed(f"sph: {e}", f"checkpoint.pkl, blowup.vtu (the last state) and "
                             f"failure.json in {out}") from e
-    write_vtu(out / "final.vtu", res.x, res.y, res.u, res.v, res.rho, res.p, res.mu)
+    write_vtu(out / "final.vtu", res.x, res.y, res.u, res.v, res.rho, res.p, res.mu, res.ids)
     if writer:
         writer.close()
     write_csv(out / "series.csv", Series.from_rows(res.rows))

@@ -39,7 +39,7 @@ class Numerics:
     # which a particle moved
     neighbour_skin: float = 0.3
     # put the particles back in column order at the list's rebuilds (``stepper.run_steps``)
-    reorder: bool = False
+    reorder: bool = True
 
     @property
     def h(self) -> float:

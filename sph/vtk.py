@@ -1,7 +1,9 @@
 """Particle snapshots as VTK unstructured grids (vertex cells), with a ParaView ``.pvd`` index.
 
 Readable by meshio and ParaView; point data: pressure, velocity (3 components), density,
-viscosity. Each file is written under a temporary name and renamed, so a reader never sees a
+viscosity and, when given, ``id``: each particle's index in the scene (the step loop puts the
+particles back in column order, ``sph.reorder``, so the n-th point of two snapshots is not
+the same particle; ParaView follows one by its id). Each file is written under a temporary name and renamed, so a reader never sees a
 half-written snapshot.
 """
 from __future__ import annotations
@@ -14,8 +16,9 @@ import numpy as np
 
 
 def write_vtu(path: Path, x: np.ndarray, y: np.ndarray, u: np.ndarray, v: np.ndarray,
-              rho: np.ndarray, p: np.ndarray, mu: np.ndarray) -> None:
-    """One snapshot of the fluid particles."""
+              rho: np.ndarray, p: np.ndarray, mu: np.ndarray,
+              ids: np.ndarray | None = None) -> None:
+    """One snapshot of the fluid particles (``ids``: their indices in the scene)."""
     path = Path(path)
     n = len(x)
     pts = np.column_stack([x, y, np.zeros(n)])
@@ -23,6 +26,8 @@ def write_vtu(path: Path, x: np.ndarray, y: np.ndarray, u: np.ndarray, v: np.nda
     data = {"pressure": np.asarray(p, float), "density": np.asarray(rho, float),
             "viscosity": np.asarray(mu, float) if len(mu) == n else np.zeros(n),
             "velocity": np.column_stack([u, v, np.zeros(n)])}
+    if ids is not None:
+        data["id"] = np.asarray(ids, dtype=np.int64)
     tmp = path.with_name(f".{path.stem}.tmp.vtu")
     meshio.write(tmp, meshio.Mesh(pts, cells, point_data=data), binary=True)
     os.replace(tmp, path)
@@ -37,9 +42,9 @@ class SnapshotWriter:
         self.dir.mkdir(parents=True, exist_ok=True)
         self.entries: list[tuple[float, str]] = []
 
-    def write(self, t: float, x, y, u, v, rho, p, mu) -> None:
+    def write(self, t: float, x, y, u, v, rho, p, mu, ids=None) -> None:
         name = f"particles_{len(self.entries):05d}.vtu"
-        write_vtu(self.dir / name, x, y, u, v, rho, p, mu)
+        write_vtu(self.dir / name, x, y, u, v, rho, p, mu, ids)
         self.entries.append((t, f"snapshots/{name}"))
         self._index()
 

@@ -37,7 +37,13 @@ def test_output_layout(flume_run):
         assert field in final.point_data
     assert len(final.points) == meta["fluid_particles_final"]
     assert (flume_run / "snapshots.pvd").exists()
-    assert len(list((flume_run / "snapshots").glob("*.vtu"))) == 3  # t = 0, 0.3, 0.6
+    snaps = sorted((flume_run / "snapshots").glob("*.vtu"))
+    assert len(snaps) == 3  # t = 0, 0.3, 0.6
+    # each point's particle: the scene's order at t = 0, column order after the rebuilds
+    first, ids = meshio.read(snaps[0]).point_data["id"], final.point_data["id"]
+    assert np.array_equal(first, np.arange(meta["fluid_particles_initial"]))
+    assert len(np.unique(ids)) == len(ids) and ids.min() >= 0 and ids.max() < len(first)
+    assert not np.array_equal(ids, np.sort(ids))
 
 
 def test_mass_and_walls(flume_run):

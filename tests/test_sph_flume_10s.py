@@ -3,25 +3,32 @@ implicit viscosity through "auto"), one run checked against two references nobod
 
 - The explicit run that honours every stability limit (the paper's time integration: the
   viscous limit dt <= 0.125 rho h^2 / mu_max binds 244 thousand of its 247 thousand steps),
-  run once and stored in ``tests/data/slope20_h5_explicit_1cm/`` (its README says how).
-  The implicit run takes the acoustic step instead (68 thousand steps). Every metric of
-  ``compare.metrics`` is compared under the ``[scheme]`` tolerances of
+  run once and stored in ``tests/data/slope20_h5_explicit_1cm/`` (its README says how),
+  with five more realizations of it: the same run with its sums in other orders (particle
+  order, Verlet skin). The implicit run takes the acoustic step instead (68 thousand steps).
+  Every metric of ``compare.metrics`` is compared under the ``[scheme]`` tolerances of
   compare/baselines/tolerances.toml, set before the comparison at a fifth of the cross-code
   ones (a time integration that moved a result by a sizeable part of the SPH-VOF difference
-  would not be an acceptable shortcut). The observables issue 5 names (front, depth at
-  X1-X3, peak obstacle pressure) are gated; the others miss that rule where they are
-  ill-conditioned or noisy, and an xfail test records by how much. The gated ones are also
-  checked at the default dx = 6 mm, against an explicit run stored there
+  would not be an acceptable shortcut). At this resolution rounding alone moves some of them
+  by as much: the depth peak at X3 spreads 70.1-71.2 mm over the explicit realizations and
+  70.6-73.8 mm over eight implicit ones (1 and 2 threads, both orders, skins 0.2-0.4), so
+  one pair of runs judges its noise as much as the scheme (it was 1.1-5.3 % off, for a 4 %
+  tolerance, depending on the pair). Three implicit realizations are therefore compared
+  with the six explicit ones (``compare.ensemble``: peaks on the ensemble means, series norms
+  averaged over the pairs). The observables issue 5 names (front, depth at X1-X3, peak
+  obstacle pressure) are gated; the others miss that rule where they are ill-conditioned or
+  noisy, and an xfail test records by how much. The gated ones are also checked at the
+  default dx = 6 mm, against an explicit run stored there
   (``tests/data/slope20_h5_explicit_6mm/``), where issue 5 sets its time-to-solution target.
 - interFoam's stored reference, for the pressure of the settled pile. By then the flow behind
   the 5 cm wall is nearly at rest, so the window maximum is the quasi-static pile pressure,
   rho g h plus the yield stress's share: a quantity both codes must agree on whatever their
   impact transients (the weakly compressible impact peak is c-bound and is reported, not
-  tested, see docs/stability.md). Measured at dx = 1 cm: 1.01 kPa against interFoam's 1.25
-  (-20 %; 1.29 before the pair list lost its stored separations, and 1.61 in the explicit
-  run: a maximum over the few particles in the window moves by tens of percent with their
-  arrangement); the tolerance is the cross-code one of ``pressure.residual`` (30 %, 1.5 cm
-  of pile on 5 cm).
+  tested, see docs/stability.md). A maximum over the few particles in the window moves by
+  tens of percent with their arrangement: at dx = 1 cm the three implicit realizations give
+  1.54, 1.01 and 1.05 kPa (the six explicit ones 0.86-1.61), so their mean is compared:
+  1.20 kPa against interFoam's 1.25 (-4 %); the tolerance is the cross-code one of
+  ``pressure.residual`` (30 %, 1.5 cm of pile on 5 cm).
 """
 from __future__ import annotations
 
@@ -31,6 +38,7 @@ import pytest
 
 from compare import baseline, cases
 from compare import filters as F
+from compare.ensemble import compare_ensembles
 from compare.metrics import compare, load_tolerances
 from compare.reference import FILTER_WINDOW
 from compare.series import Series, read_csv, read_json
@@ -57,6 +65,11 @@ def flume_10s():
     return _run_10s({"sph.dx": 0.01})
 
 
+# other realizations of the run: the same scheme with other orders of its sums (the keys
+# compare.baseline ignores), the particles in the scene's order or a smaller Verlet skin
+OTHER_ORDERS = ({"sph.reorder": False}, {"sph.neighbour_skin": 0.2})
+
+
 def _against(run: tuple, stored: Path):
     """Every metric of a run against a stored explicit one, under [scheme] tolerances."""
     case, _, series = run
@@ -64,21 +77,40 @@ def _against(run: tuple, stored: Path):
                    labels=("implicit", "explicit"))
 
 
+def explicit_realizations() -> list[Series]:
+    """The stored explicit run and its realizations (the same run with other sum orders)."""
+    more = sorted((EXPLICIT / "realizations").glob("*.csv.gz"))
+    return [read_csv(p) for p in [EXPLICIT / "series.csv.gz", *more]]
+
+
+@pytest.fixture(scope="module")
+def implicit_runs(flume_10s):
+    """The run and two more realizations of it (``OTHER_ORDERS``)."""
+    return [flume_10s] + [_run_10s({"sph.dx": 0.01, **o}) for o in OTHER_ORDERS]
+
+
+def _residual(series: Series) -> float:
+    return F.mean_over(*series.get("pressure_max", "obstacle"), T_END - FILTER_WINDOW, T_END)
+
+
 @pytest.mark.slow
-def test_residual_window_pressure_matches_interfoam(flume_10s):
-    _, _, run = flume_10s
+def test_residual_window_pressure_matches_interfoam(implicit_runs):
     ref = read_csv(baseline.folder("slope20_h5", "foam") / "series.csv")
-    sph, vof = (F.mean_over(*s.get("pressure_max", "obstacle"), T_END - FILTER_WINDOW, T_END)
-                for s in (run, ref))
+    sph = sum(_residual(run[2]) for run in implicit_runs) / len(implicit_runs)
+    vof = _residual(ref)
     assert 500.0 < vof < 3000.0  # the baseline's pile: about 1.25 kPa
     tol = load_tolerances("cross")["pressure.residual"]["tolerance"]
     assert sph == pytest.approx(vof, rel=tol)
 
 
 @pytest.fixture(scope="module")
-def against_explicit(flume_10s):
-    """Every metric of the run against the stored explicit one (read and computed once)."""
-    return _against(flume_10s, EXPLICIT)
+def against_explicit(implicit_runs):
+    """Every metric of three implicit realizations against the six explicit ones (computed
+    once): peaks and times on the ensemble means, series norms averaged over the pairs."""
+    refs = explicit_realizations()
+    assert len(refs) == 6
+    return compare_ensembles([run[2] for run in implicit_runs], refs, implicit_runs[0][0],
+                             load_tolerances("scheme"), labels=("implicit", "explicit"))
 
 
 @pytest.mark.slow
@@ -93,8 +125,10 @@ def test_the_implicit_run_takes_the_acoustic_step(flume_10s):
 @pytest.mark.slow
 def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explicit):
     """The observables issue 5 names: front, depth at X1-X3, peak obstacle pressure.
-    Measured (dx = 1 cm, 10 s): front L2 0.58 %, depth RMS 2.8-3.9 % and peaks 0.3-3.2 % at
-    X1-X3, filtered window peak 5.1 %."""
+    Measured (dx = 1 cm, 10 s, the three realizations against the six): front L2 0.63 %,
+    depth RMS 2.8 / 2.2 / 2.8 % and peaks 0.08 / 0.42 / 2.5 % at X1-X3, filtered window peak
+    5.0 % (tolerances 2, 5, 4 and 6 %). Single pairs of the same runs: depth peak at X3
+    0.7-5.3 %."""
     assert_issue_metrics_pass(against_explicit)
 
 
@@ -102,8 +136,11 @@ def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explici
 def test_at_the_default_resolution_too():
     """The same at dx = 6 mm, the resolution of issue 5's 10 s time-to-solution target, against
     the explicit run stored there (753 thousand steps, 752 thousand viscous-bound; this run's
-    114 thousand are acoustic-bound). Measured: front L2 0.20 %, depth RMS 1.9 / 2.0 / 1.6 %
-    and peaks 1.1 / 2.1 / 0.5 % at X1-X3, filtered window peak 5.0 % (tolerance 6 %)."""
+    114 thousand are acoustic-bound). Measured (particles in column order, 2 threads): front
+    L2 0.19 %, depth RMS 1.7 / 2.0 / 1.7 % and peaks 1.0 / 2.1 / 0.5 % at X1-X3, filtered
+    window peak 5.0 % (tolerance 6 %; in the scene's order 0.20 %, 1.9 / 2.0 / 1.6 %,
+    1.1 / 2.1 / 0.5 %, 5.0 %). One realization against one: at this resolution the gated
+    metrics stayed within tolerance in both orders."""
     run = _run_10s({})
     stored = read_json(EXPLICIT_6MM / "run.json")
     assert stored["dx"] == run[0].sph.dx  # the default resolution, as stored
@@ -114,11 +151,12 @@ def test_at_the_default_resolution_too():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "misses the a-priori [scheme] rule on metrics the issue does not name (dx = 1 cm, 10 s): "
-    "front max difference 0.27 m (one instant; 2.4 cm once aligned), time of the depth peak at "
-    "X1 / X3 0.07 / 0.08 s (flat peaks), momentum at T_max 14-41 % (the flow has nearly "
-    "stopped), integrated momentum at X1 / X3 4.2 / 5.2 % (tolerance 4 %), time of the "
-    "filtered pressure peak 0.37 against 0.44 s (two maxima of similar height), residual "
-    "window pressure 1.01 against 1.61 kPa (a window maximum over a few particles)"))
+    "misses the a-priori [scheme] rule on metrics the issue does not name (dx = 1 cm, 10 s, "
+    "three implicit realizations against six explicit ones): front max difference 0.28 m "
+    "(one instant; 2.4 cm once aligned), time of the depth peak at X1 / X2 / X3 0.07 / 0.04 / "
+    "0.09 s (flat peaks), momentum at T_max at X1 / X3 40 / 16 % (the flow has nearly "
+    "stopped), time of the filtered pressure peak 0.07 s (two maxima of similar height); "
+    "integrated momentum and the residual window pressure, which missed it in single pairs, "
+    "are within it on the ensembles"))
 def test_implicit_viscosity_within_every_scheme_tolerance(against_explicit):
     assert not against_explicit.failed()
