@@ -11,9 +11,10 @@ as much as the scheme. Comparing sets of realizations separates the two:
   :math:`|\\bar v - \\bar r| / |\\bar r|` (``rel``) or :math:`|\\bar v - \\bar r|` (``abs``):
   the bias of one set against the other, with the rounding noise averaged down;
 - a norm of the difference of two series (kind ``err``: front L2, depth RMS) is the mean
-  of the pairwise differences over every (run, reference) pair. That mean is at least the
-  difference from the mean series (the norm is convex), so it is no looser than a single pair
-  on average, and it keeps the noise both realizations carry.
+  of the pairwise differences over every (run, reference) pair. The norm being convex, that
+  mean is at least the norm between the two mean series (for a relative norm, up to the
+  spread of the references' own norms): it keeps the noise both realizations carry, and it
+  is no looser than a single pair on average.
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from compare.case import Case
-from compare.metrics import Comparison, Metric, judge, compare
+from compare.metrics import Comparison, Metric, compare, judge
 from compare.series import Series
 
 

@@ -3,8 +3,8 @@
 Readable by meshio and ParaView; point data: pressure, velocity (3 components), density,
 viscosity and, when given, ``id``: each particle's index in the scene (the step loop puts the
 particles back in column order, ``sph.reorder``, so the n-th point of two snapshots is not
-the same particle; ParaView follows one by its id). Each file is written under a temporary name and renamed, so a reader never sees a
-half-written snapshot.
+the same particle; ParaView follows one by its id). Each file is written under a temporary
+name and renamed, so a reader never sees a half-written snapshot.
 """
 from __future__ import annotations
 

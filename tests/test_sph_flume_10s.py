@@ -12,9 +12,9 @@ implicit viscosity through "auto"), one run checked against two references nobod
   would not be an acceptable shortcut). At this resolution rounding alone moves some of them
   by as much: the depth peak at X3 spreads 70.1-71.2 mm over the explicit realizations and
   70.6-73.8 mm over eight implicit ones (1 and 2 threads, both orders, skins 0.2-0.4), so
-  one pair of runs judges its noise as much as the scheme (it was 1.1-5.3 % off, for a 4 %
-  tolerance, depending on the pair). Three implicit realizations are therefore compared
-  with the six explicit ones (``compare.ensemble``: peaks on the ensemble means, series norms
+  one pair of runs judges its noise as much as the scheme (0.03-5.3 % apart over the 48
+  pairs, for a 4 % tolerance; the means of the eight and the six differ by 1.3 %). Three
+  implicit realizations are therefore compared with the six explicit ones (``compare.ensemble``: peaks on the ensemble means, series norms
   averaged over the pairs). The observables issue 5 names (front, depth at X1-X3, peak
   obstacle pressure) are gated; the others miss that rule where they are ill-conditioned or
   noisy, and an xfail test records by how much. The gated ones are also checked at the
@@ -128,7 +128,7 @@ def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explici
     Measured (dx = 1 cm, 10 s, the three realizations against the six): front L2 0.63 %,
     depth RMS 2.8 / 2.2 / 2.8 % and peaks 0.08 / 0.42 / 2.5 % at X1-X3, filtered window peak
     5.0 % (tolerances 2, 5, 4 and 6 %). Single pairs of the same runs: depth peak at X3
-    0.7-5.3 %."""
+    0.35-5.3 %."""
     assert_issue_metrics_pass(against_explicit)
 
 
