@@ -14,7 +14,9 @@ our ``dambreak_water`` on PySPH's tank), ``solution`` (``slope20_h5`` for 10 s a
 ``slope20_h0`` at 6, 8 and 10 mm, against VOF's stored times; not in ``--quick``; see
 ``compare.bench_solution``), ``error`` (run time against error, ``compare.bench_error``) and
 ``specialise`` (the step loop specialised to the scene's switches against the general one,
-1 thread, with a bit-for-bit check of the results, ``compare.bench_specialise``).
+1 thread, with a bit-for-bit check of the results, ``compare.bench_specialise``) and ``order``
+(the step on a flow under way with its particles in column order against the scene's order,
+2 threads, ``compare.bench_order``).
 """
 from __future__ import annotations
 
@@ -35,7 +37,7 @@ RESERVOIR_AREA = 0.45 * 0.3  # m^2, slope20_h5: N ~ RESERVOIR_AREA / dx^2
 SIZES = (2500, 10000, 40000, 160000)
 SCHEMES = ("explicit", "implicit")
 THREADS = (1, 2)
-PARTS = ("cost", "pysph", "solution", "error", "specialise")
+PARTS = ("cost", "pysph", "solution", "error", "specialise", "order")
 MAX_BLOCK_STEPS = 250  # a timed block is at most this many steps (tiny scenes)
 PYSPH_PYTHON = os.environ.get("COMPARE_PYSPH_PYTHON", "/work/venvs/pysph/bin/python")
 PYSPH_DRIVER = Path(__file__).resolve().parents[1] / "benchmarks" / "pysph_dam_break.py"
@@ -45,6 +47,7 @@ SPECIALISE_CASES = (("dambreak_water", 0.0015), ("slope20_h5", 0.01))
 # agrees with VOF's (slope20_h5's lags interFoam's, docs/front_lag.md) at three, for issue 5's
 # one-fifth target, an agreement at a cost
 SOLUTION_CASES = (("slope20_h5", (0.006,)), ("slope20_h0", (0.006, 0.008, 0.01)))
+ORDER_CASE = ("slope20_h5", 0.006)  # the order part: the default case at its own spacing
 
 
 @dataclass
@@ -67,6 +70,10 @@ class Plan:
     specialise_pset: float = 1.0e6  # particle-steps per timed block of the specialise part
     specialise_blocks: int = 3      # timed blocks per child of the specialise part
     solution_cases: tuple[tuple[str, tuple[float, ...]], ...] = SOLUTION_CASES
+    order_case: tuple[str, float] = ORDER_CASE
+    order_t: float = 4.0           # s, the flow's state the order part times from
+    order_steps: int = 1000        # steps per timed block of the order part
+    order_blocks: int = 3
     log: list[str] = field(default_factory=list)
 
     @classmethod
@@ -76,6 +83,7 @@ class Plan:
             base.repeats, base.pset, base.pysph_dx, base.pysph_tf = 3, 4.0e5, (0.03,), 0.2
             base.error_t_end = 0.5
             base.specialise_pset, base.specialise_blocks = 1.5e5, 2
+            base.order_steps, base.order_blocks = 500, 2
             base.parts = tuple(p for p in PARTS if p != "solution")
         for k, v in kw.items():
             if v is not None:
@@ -211,7 +219,8 @@ def bench_cost(plan: Plan) -> list[dict[str, Any]]:
 
 def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
     """Run the parts of ``plan`` and write BENCHMARKS.md, benchmarks.csv and the plot."""
-    from . import bench_error, bench_pysph, bench_report, bench_solution, bench_specialise
+    from . import (bench_error, bench_order, bench_pysph, bench_report, bench_solution,
+                   bench_specialise)
     started = time.time()
     load_before = os.getloadavg()
     results: dict[str, Any] = {"plan": plan, "started": started, "load_before": load_before}
@@ -228,6 +237,8 @@ def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
             results["pysph"] = bench_pysph.bench_pysph(plan, work)
         if "specialise" in plan.parts:
             results["specialise"] = bench_specialise.bench_specialise(plan, work)
+        if "order" in plan.parts:
+            results["order"] = bench_order.bench_order(plan, work)
     results["load_after"] = os.getloadavg()
     results["wall_s"] = time.time() - started
     return bench_report.write(results, out)

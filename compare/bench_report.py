@@ -307,6 +307,9 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
             add("specialise", r["case"], "sph", cfg, 1, f"saving_{q}",
                 _saving(r[f"ratio_{q}"]))
         add("specialise", r["case"], "sph", cfg, 1, "states_identical", int(r["identical"]))
+    if results.get("order"):
+        from .bench_order import order_csv_rows
+        order_csv_rows(results["order"], add)
     return rows
 
 
@@ -344,6 +347,9 @@ def write(results: dict[str, Any], out: Path) -> dict[str, Any]:
         md += error_section(results["error"], png)
     if results.get("specialise"):
         md += specialise_section(results["specialise"])
+    if results.get("order"):
+        from .bench_order import order_section
+        md += order_section(results["order"])
     text = "\n".join(md).rstrip() + "\n"
     atomic_write_text(out / "BENCHMARKS.md", text)
     buf = io.StringIO()

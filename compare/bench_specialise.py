@@ -64,6 +64,20 @@ def child_cost(res: dict[str, Any]) -> dict[str, float]:
             "particles": stats(rates["particles_per_step"])["median"]}
 
 
+def summarise_pairs(row: dict[str, Any], costs: dict[str, list[dict[str, float]]],
+                    pairs: list[dict[str, float]], errors: list[str]) -> None:
+    """Fill ``row`` with each side's cost statistics (``<side>_wall``, ``_cpu``,
+    ``_particles``), the pairs' same-run ratios (``ratio_wall``, ``ratio_cpu``), the failures
+    and the load average after (the alternated parts: this one and ``bench_order``)."""
+    row["load_after"] = os.getloadavg()
+    row["errors"] = errors
+    for side, cs in costs.items():
+        for q in ("wall", "cpu", "particles"):
+            row[f"{side}_{q}"] = stats([c[q] for c in cs])
+    row["ratio_wall"] = stats([p["wall"] for p in pairs])
+    row["ratio_cpu"] = stats([p["cpu"] for p in pairs])
+
+
 def state_difference(a: Path, b: Path) -> dict[str, float] | str:
     """Largest absolute difference per field between two saved states (or why there is none)."""
     import numpy as np
@@ -122,13 +136,7 @@ def bench_case(plan: Plan, work: Path, case: str, dx: float) -> dict[str, Any]:
             pairs.append({q: this["specialised"][q] / this["general"][q] for q in ("wall", "cpu")})
             say(plan, f"specialise {case} pair {i + 1}: specialised/general wall "
                 f"{pairs[-1]['wall']:.3f}, CPU {pairs[-1]['cpu']:.3f}")
-    row["load_after"] = os.getloadavg()
-    row["errors"] = errors
-    for path in PATHS:
-        for q in ("wall", "cpu", "particles"):
-            row[f"{path}_{q}"] = stats([c[q] for c in costs[path]])
-    row["ratio_wall"] = stats([p["wall"] for p in pairs])
-    row["ratio_cpu"] = stats([p["cpu"] for p in pairs])
+    summarise_pairs(row, costs, pairs, errors)
     row["steps_total"] = sorted(totals)
     row["digests"] = {p: sorted(set(digests[p])) for p in PATHS}
     both = digests["specialised"] + digests["general"]

@@ -15,6 +15,12 @@
   block (step count, time and the float64 bytes of x, y, u, v, rho and the density-smoothing
   accumulator rho_acc): two runs of the same steps agree in it only if they agree in every
   bit; ``state_out`` (a path) also saves that state (``.npz``) for a max-abs-difference check.
+  ``from_state`` (a path written by mode ``"state"``) starts from that pickled solver
+  instead of the case's initial state, with ``reorder`` (bool) setting whether its particles
+  are put back in column order at the Verlet list's rebuilds (``sph.reorder``).
+- ``"state"``: the case run without probes to ``t_state`` and the solver pickled to ``out``
+  (the start of ``from_state`` children: a flow under way, its particles in whatever order
+  the run left them).
 - ``"run"``: a whole case run through ``compare.sph_adapter.run_case`` into ``out`` (series,
   run.json); the wall time is the adapter's (the stepping and probe loop, not setup).
 
@@ -73,8 +79,14 @@ def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
     from .sph_adapter import scene_of
     t0 = time.perf_counter()
     case = cases.get(spec["case"], spec.get("overrides", {}))
-    scene = scene_of(case)
-    solver = Solver(scene, [], threads=int(spec["threads"]), general=bool(spec.get("general")))
+    if spec.get("from_state"):
+        solver = _load_state(Path(spec["from_state"]), int(spec["threads"]),
+                             bool(spec.get("reorder")))
+        scene = solver.scene
+    else:
+        scene = scene_of(case)
+        solver = Solver(scene, [], threads=int(spec["threads"]),
+                        general=bool(spec.get("general")))
     setup = time.perf_counter() - t0
     t_end = scene.t_end
     t0 = time.perf_counter()
@@ -98,6 +110,38 @@ def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
             "dt_last": _last_dt(solver),
             "blocks": blocks, "peak_rss_kb": _peak_rss_kb(), "steps_total": solver.steps,
             "switches": sw.describe(solver.scheme), "state_sha256": state_digest(solver)}
+
+
+def _load_state(path: Path, threads: int, reorder: bool) -> Any:
+    """A solver pickled by ``measure_state``, on ``threads`` threads, its reorder flag set."""
+    import pickle
+
+    import numba
+
+    from sph import stepper as st
+    with open(path, "rb") as f:
+        solver = pickle.load(f)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    solver.flg[st.REORDER] = int(reorder)
+    return solver
+
+
+def measure_state(spec: dict[str, Any]) -> dict[str, Any]:
+    """Run a case without probes to ``t_state`` and pickle the solver to ``out``."""
+    import pickle
+
+    from sph.solver import Solver
+
+    from .sph_adapter import scene_of
+    case = cases.get(spec["case"], spec.get("overrides", {}))
+    solver = Solver(scene_of(case), [], threads=int(spec["threads"]))
+    t0 = time.perf_counter()
+    solver.advance_to(float(spec["t_state"]), max_steps=10 ** 9)
+    wall = time.perf_counter() - t0
+    with open(spec["out"], "wb") as f:
+        pickle.dump(solver, f)
+    return {"t_reached": solver.t, "steps_total": solver.steps, "wall_s": wall,
+            "fluid_particles": int(len(solver.x)), "peak_rss_kb": _peak_rss_kb()}
 
 
 def measure_run(spec: dict[str, Any]) -> dict[str, Any]:
@@ -124,6 +168,8 @@ def main(argv: list[str] | None = None) -> int:
     spec = json.loads(argv[0])
     if spec.get("mode") == "run":
         res = measure_run(spec)
+    elif spec.get("mode") == "state":
+        res = measure_state(spec)
     else:
         res = measure_steps(spec)
     print(json.dumps(res), flush=True)

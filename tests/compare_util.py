@@ -85,3 +85,21 @@ def assert_issue_metrics_pass(result) -> None:
     assert all(m.verdict == "pass" for m in named), [
         (m.name, m.value, m.reference, m.diff, m.tolerance) for m in named
         if m.verdict != "pass"]
+
+
+def run_bench_part(tmp_path: Path, monkeypatch, child, part: str) -> tuple:
+    """``compare bench --quick --parts PART`` with ``child`` standing in for
+    ``compare.bench.sph_child``: (plan, the children's specs, BENCHMARKS.md, that part's CSV
+    rows)."""
+    import csv
+
+    from compare import bench
+    calls: list = []
+    monkeypatch.setattr(bench, "sph_child", lambda spec, timeout=7200.0: (
+        calls.append(spec), child(spec))[1])
+    plan = bench.Plan.make(True, parts=(part,))
+    out = tmp_path / "out"
+    bench.run_bench(plan, out)
+    with open(out / "benchmarks" / "benchmarks.csv", newline="") as f:
+        table = [r for r in csv.DictReader(f) if r["section"] == part]
+    return plan, calls, (out / "BENCHMARKS.md").read_text(), table

@@ -8,6 +8,8 @@ import pytest
 
 from compare.cli import main
 
+from compare_util import run_bench_part
+
 
 def test_bad_options_are_refused(tmp_path, capsys):
     for argv in (["--parts", "cost,nope"], ["--sizes", "0"], ["--sizes", "a,b"],
@@ -49,14 +51,13 @@ SPECIALISED = ["viscous", "split"]
 GENERAL = ["viscous", "variable_mu", "obstacles", "diffusion", "split"]
 
 
-def _fake_sph_child(calls, differ=False):
+def _fake_sph_child(differ=False):
     """A stand-in for ``compare.bench.sph_child`` in the specialise part: fixed costs (general
     1000 ns, specialised 900 ns per particle-step; CPU 800 and 600), switch words as a water
     scene's (slope20_h5: the general ones on both paths) and a state digest per path."""
     import numpy as np
 
     def child(spec, timeout=7200.0):
-        calls.append(spec)
         general = spec["general"]
         same = spec["case"] == "slope20_h5"
         ps = 3000.0 * spec["steps"]
@@ -76,15 +77,7 @@ def _fake_sph_child(calls, differ=False):
 
 
 def _specialise_run(tmp_path, monkeypatch, differ=False):
-    from compare import bench
-    calls = []
-    monkeypatch.setattr(bench, "sph_child", _fake_sph_child(calls, differ))
-    plan = bench.Plan.make(True, parts=("specialise",))
-    out = tmp_path / "out"
-    bench.run_bench(plan, out)
-    with open(out / "benchmarks" / "benchmarks.csv", newline="") as f:
-        table = [r for r in csv.DictReader(f) if r["section"] == "specialise"]
-    return plan, calls, (out / "BENCHMARKS.md").read_text(), table
+    return run_bench_part(tmp_path, monkeypatch, _fake_sph_child(differ), "specialise")
 
 
 def test_specialise_part_plan_report_and_csv(tmp_path, monkeypatch):
