@@ -83,7 +83,7 @@ class Plan:
             base.repeats, base.pset, base.pysph_dx, base.pysph_tf = 3, 4.0e5, (0.03,), 0.2
             base.error_t_end = 0.5
             base.specialise_pset, base.specialise_blocks = 1.5e5, 2
-            base.order_steps, base.order_blocks = 1000, 2
+            base.order_blocks = 2
             base.parts = tuple(p for p in PARTS if p != "solution")
         for k, v in kw.items():
             if v is not None:

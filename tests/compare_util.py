@@ -95,8 +95,12 @@ def run_bench_part(tmp_path: Path, monkeypatch, child, part: str) -> tuple:
 
     from compare import bench
     calls: list = []
-    monkeypatch.setattr(bench, "sph_child", lambda spec, timeout=7200.0: (
-        calls.append(spec), child(spec))[1])
+
+    def recorded(spec, timeout=7200.0):
+        calls.append(spec)
+        return child(spec)
+
+    monkeypatch.setattr(bench, "sph_child", recorded)
     plan = bench.Plan.make(True, parts=(part,))
     out = tmp_path / "out"
     bench.run_bench(plan, out)
