@@ -185,6 +185,28 @@ def block_rates(blocks: list[dict[str, Any]]) -> dict[str, list[float]]:
     }
 
 
+def child_cost(res: dict[str, Any]) -> dict[str, float]:
+    """Median over a child's blocks of wall and CPU ns per particle-step and particles/step."""
+    rates = block_rates(res["blocks"])
+    return {"wall": stats(rates["ns_per_particle_step"])["median"],
+            "cpu": stats(rates["cpu_ns_per_particle_step"])["median"],
+            "particles": stats(rates["particles_per_step"])["median"]}
+
+
+def summarise_pairs(row: dict[str, Any], costs: dict[str, list[dict[str, float]]],
+                    pairs: list[dict[str, float]], errors: list[str]) -> None:
+    """Fill ``row`` with each side's cost statistics (``<side>_wall``, ``_cpu``,
+    ``_particles``), the pairs' same-run ratios (``ratio_wall``, ``ratio_cpu``), the failures
+    and the load average after (the alternated parts, ``bench_specialise`` and ``bench_order``)."""
+    row["load_after"] = os.getloadavg()
+    row["errors"] = errors
+    for side, cs in costs.items():
+        for q in ("wall", "cpu", "particles"):
+            row[f"{side}_{q}"] = stats([c[q] for c in cs])
+    row["ratio_wall"] = stats([p["wall"] for p in pairs])
+    row["ratio_cpu"] = stats([p["cpu"] for p in pairs])
+
+
 def bench_cost(plan: Plan) -> list[dict[str, Any]]:
     """SPH cost per particle-step of slope20_h5 at each size, thread count and scheme."""
     rows = []

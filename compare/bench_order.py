@@ -25,8 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from . import bench
-from .bench import Plan, say
-from .bench_specialise import child_cost, summarise_pairs
+from .bench import Plan, child_cost, say, summarise_pairs
 
 ORDERS = ("column", "scene")
 

@@ -28,10 +28,10 @@ from pathlib import Path
 from typing import Any
 
 from . import bench
-from .bench import MAX_BLOCK_STEPS, Plan, say, stats
+from .bench import MAX_BLOCK_STEPS, Plan, child_cost, say, summarise_pairs
+from .bench_sph import STATE_FIELDS
 
 PATHS = ("specialised", "general")
-FIELDS = ("x", "y", "u", "v", "rho", "rho_acc")
 
 
 def pair_order(i: int) -> tuple[str, str]:
@@ -56,37 +56,15 @@ def steps_per_block(plan: Plan, n_fluid: int) -> int:
     return min(MAX_BLOCK_STEPS, max(3, round(plan.specialise_pset / (1.1 * n_fluid))))
 
 
-def child_cost(res: dict[str, Any]) -> dict[str, float]:
-    """Median over a child's blocks of wall and CPU ns per particle-step and particles/step."""
-    rates = bench.block_rates(res["blocks"])
-    return {"wall": stats(rates["ns_per_particle_step"])["median"],
-            "cpu": stats(rates["cpu_ns_per_particle_step"])["median"],
-            "particles": stats(rates["particles_per_step"])["median"]}
-
-
-def summarise_pairs(row: dict[str, Any], costs: dict[str, list[dict[str, float]]],
-                    pairs: list[dict[str, float]], errors: list[str]) -> None:
-    """Fill ``row`` with each side's cost statistics (``<side>_wall``, ``_cpu``,
-    ``_particles``), the pairs' same-run ratios (``ratio_wall``, ``ratio_cpu``), the failures
-    and the load average after (the alternated parts: this one and ``bench_order``)."""
-    row["load_after"] = os.getloadavg()
-    row["errors"] = errors
-    for side, cs in costs.items():
-        for q in ("wall", "cpu", "particles"):
-            row[f"{side}_{q}"] = stats([c[q] for c in cs])
-    row["ratio_wall"] = stats([p["wall"] for p in pairs])
-    row["ratio_cpu"] = stats([p["cpu"] for p in pairs])
-
-
 def state_difference(a: Path, b: Path) -> dict[str, float] | str:
     """Largest absolute difference per field between two saved states (or why there is none)."""
     import numpy as np
     if not (a.is_file() and b.is_file()):
         return "states not saved"
     with np.load(a) as sa, np.load(b) as sb:
-        if any(sa[k].shape != sb[k].shape for k in FIELDS):
+        if any(sa[k].shape != sb[k].shape for k in STATE_FIELDS):
             return "particle counts differ"
-        return {k: float(np.max(np.abs(sa[k] - sb[k]), initial=0.0)) for k in FIELDS}
+        return {k: float(np.max(np.abs(sa[k] - sb[k]), initial=0.0)) for k in STATE_FIELDS}
 
 
 def bench_case(plan: Plan, work: Path, case: str, dx: float) -> dict[str, Any]:

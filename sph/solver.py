@@ -240,12 +240,16 @@ class Solver:
 
     def _remove(self, gone: np.ndarray) -> None:
         self.mass_out += float(self.m[gone].sum())
-        keep = ~gone
-        for name in ("x", "y", "u", "v", "rho", "m", "rho_acc", "ids"):
-            setattr(self, name, getattr(self, name)[keep])
+        self._take(~gone)
         self._forget_list()
+
+    def _take(self, index: np.ndarray) -> None:
+        """Keep (a mask) or rearrange (a permutation) every per-particle array alike, the
+        implicit solve's last corrections included."""
+        for name in ("x", "y", "u", "v", "rho", "m", "rho_acc", "ids"):
+            setattr(self, name, getattr(self, name)[index])
         du, dv = self.lists[6:]
-        self.lists = (*self.lists[:6], du[:, keep], dv[:, keep])
+        self.lists = (*self.lists[:6], du[:, index], dv[:, index])
 
     def _forget_list(self) -> None:
         """Make the next step build the Verlet list (empty reference positions)."""

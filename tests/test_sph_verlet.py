@@ -154,10 +154,7 @@ def test_how_a_run_is_cut_into_calls_changes_no_bit():
     for s in (one, many):  # the flow under way, the particles shuffled: for the reorder
         s.advance_to(1.0, 300)
         s._remove(np.random.default_rng(0).permutation(len(s.x)) == 0)  # (and a list rebuilt)
-        shuffle = np.random.default_rng(1).permutation(len(s.x))
-        for q in ("x", "y", "u", "v", "rho", "m", "rho_acc", "ids"):
-            setattr(s, q, getattr(s, q)[shuffle])
-        s.lists = (*s.lists[:6], s.lists[6][:, shuffle], s.lists[7][:, shuffle])
+        s._take(np.random.default_rng(1).permutation(len(s.x)))
     shuffled = one.ids.copy()
     one.advance_to(1.0, 40)
     for _ in range(20):
