@@ -189,7 +189,7 @@ def _scan(a, xa, ya, lo, hi, xs, ys, order, period, reach2, row, cap, nbr, pf, k
 def keep_pair(b, r2, keep, k, row, cap, nbr, pf, geometry):
     """Write b, at squared distance r2, after the k pairs of the row at ``row`` (unsigned) of
     the flat list, which has ``cap`` slots; the row grows only if ``keep``. Returns the new
-    count (past ``cap``: overflow, the last slot overwritten, and the caller must stop).
+    count (``cap`` or more: overflow, the last slot overwritten, and the caller must stop).
     With ``geometry``, r2 is stored in ``pf``, which ``pair_weights`` then turns into the
     kernel factors of the whole row; pairs seen through an obstacle are removed before that
     (``drop_blocked``).
@@ -238,8 +238,8 @@ def pair_list(nf, x, y, h, grid, start, order, xs, ys, near, anchor, rects, nbr,
     ``xs, ys`` are the coordinates in cell order (``xs[k] = x[order[k]]``): the three cells of
     a row of the 3 x 3 block are consecutive in that order, so each row is one contiguous scan
     (a periodic grid wraps the row ends into separate scans). Returns the largest neighbour
-    count (more than a row holds means overflow: pairs past its end overwrote its last slot,
-    and the caller must stop).
+    count (as many as a row holds, or more, means overflow: the candidates scanned after the
+    row filled overwrote its last slot, and the caller must stop).
     """
     index_only = reach > 0.0
     reach2 = reach * reach if index_only else 4.0 * h * h
@@ -280,20 +280,20 @@ def largest(count, nf):
     return most
 
 
-@njit(cache=True, parallel=True, inline="always")
+@njit(cache=True, inline="always")
 def reciprocals(rho):
     """1 / rho of every particle: one division each, not one per pair."""
     out = np.empty(rho.shape[0])
-    for i in prange(rho.shape[0]):
+    for i in range(rho.shape[0]):
         out[i] = 1.0 / rho[i]
     return out
 
 
-@njit(cache=True, parallel=True, inline="always")
+@njit(cache=True, inline="always")
 def volumes(m, rho, wanted):
     """m / rho of every particle (empty unless ``wanted``)."""
     out = np.empty(rho.shape[0] if wanted else 0)
-    for i in prange(out.shape[0]):
+    for i in range(out.shape[0]):
         out[i] = m[i] / rho[i]
     return out
 

@@ -52,7 +52,7 @@ from .implicit import solve, start, viscous_system
 from .neighbours import column_order, sorted_cells
 from .probes import window_sample
 from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
-from .verlet import MAX_CANDIDATES, build, moved_beyond, neighbourhood_from_list
+from .verlet import build, moved_beyond, neighbourhood_from_list
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA, SKIN = \
     range(17)
@@ -167,7 +167,7 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
     """Step 2 on the step's pair list (rows starting at ``off``): pass 1, density update;
     fresh pressures of all particles, the viscosity of all (ghosts: their parent's) and the
     stresses."""
-    if most > MAX_PAIRS:
+    if most >= MAX_PAIRS:  # a full row of the cells' list may have lost its last pair
         raise RuntimeError("a particle has more neighbours than the pair list holds "
                            "(compressed far beyond the weakly compressible range)")
     count, nbr, pf, drho, mu, grad = work[:6]
@@ -227,7 +227,7 @@ def reorder(order, x, y, u, v, rho, m, rho_acc, du, dv, ids):
     ids[:] = ids[order]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def clamp(x, y, u, v, prm, flg, rects, scheme):
     """Push particles that crossed a wall or entered an obstacle back out; returns the count
     and how many of them were deeper than ``CONTACT`` h inside.
@@ -240,7 +240,7 @@ def clamp(x, y, u, v, prm, flg, rects, scheme):
     length, height = prm[LENGTH], prm[HEIGHT]
     n = 0
     deep = 0
-    for i in prange(x.shape[0]):
+    for i in range(x.shape[0]):
         moved = False
         depth = 0.0
         if y[i] < 0.0:
@@ -370,9 +370,9 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if rebuild:
             pool, cand, cand_off, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments,
                                                  concave, convex)
-            if most_c > MAX_CANDIDATES or cand.shape[0] > nbr.shape[0]:
-                raise RuntimeError("a particle has more Verlet candidates than the list "
-                                   "holds (compressed, or sph.neighbour_skin too large)")
+            if cand.shape[0] > nbr.shape[0]:  # the pairs fill the candidates' rows
+                raise RuntimeError("more Verlet candidates than the pair list holds "
+                                   "(compressed, or sph.neighbour_skin too large)")
             slot = np.empty(pool.shape[0], dtype=np.int64)
             x_ref, y_ref = x.copy(), y.copy()
             cnt[REBUILDS] += 1
@@ -395,7 +395,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
-        for i in prange(nf):
+        for i in range(nf):
             speed2 = max(speed2, u[i] * u[i] + v[i] * v[i])
             accel2 = max(accel2, dudt[i] * dudt[i] + dvdt[i] * dvdt[i])
             rho_min = min(rho_min, rho[i])
@@ -406,7 +406,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
             dt = t_cut - acc[T]
             last = True
-        for i in prange(nf):
+        for i in range(nf):
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
@@ -415,7 +415,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1
-        for i in prange(nf):
+        for i in range(nf):
             x[i] += dt * u[i]
             y[i] += dt * v[i]
         acc[T] = t_cut if last else acc[T] + dt

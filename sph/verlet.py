@@ -29,17 +29,18 @@ from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
 from .scheme import OBSTACLES
 
-MAX_CANDIDATES = 96  # within 2.6 h: 31 on the initial lattice at h = 1.2 dx, ~45 compressed
+MAX_CANDIDATES = 96  # within 2.3 h: 21 on the flume at dx = 6 mm, 52 at most at t = 5 s
 
 
 @njit(cache=True, parallel=True)
 def build(x, y, h, skin, period, segments, concave, convex):
     """Candidates of each fluid particle within 2h + ``skin``: returns the ghost pool, the
     flat candidate list ``cand`` (fluid indices, then nf + k for pool entry k), its row starts
-    ``off`` (row a is ``cand[off[a]:off[a + 1]]``) and the largest candidate count (more than
-    ``MAX_CANDIDATES`` means overflow, and the list is then empty).
+    ``off`` (row a is ``cand[off[a]:off[a + 1]]``) and the largest candidate count.
 
-    The rows are found in rows of fixed capacity, then packed end to end: every step's pair
+    The rows are found in rows of fixed capacity (``MAX_CANDIDATES``, or, if a row fills them,
+    found again one wider than the longest: a compressed corner, where a particle sees the fluid
+    and the images of two walls, or a wide skin), then packed end to end: every step's pair
     list then shares the packed rows (a pair is a candidate), so the filter and every pass
     stream dense arrays. In rows of 96 candidates and 64 pairs (about 20 used), the filter
     cost twice as much per particle at 160k particles as at 2.5k (slope20_h5, explicit,
@@ -56,15 +57,19 @@ def build(x, y, h, skin, period, segments, concave, convex):
     px[nf:] = pool[:, 0]
     py[nf:] = pool[:, 1]
     grid, start, order, xs, ys = sorted_cells(px, py, support + skin, period)
-    wide, wide_off = np.empty(nf * MAX_CANDIDATES, dtype=np.int32), np.empty(nf + 1, np.int64)
-    strided_rows(nf, MAX_CANDIDATES, wide_off)
     ncand = np.empty(nf, dtype=np.int64)
-    most = pair_list(nf, px, py, h, grid, start, order, xs, ys, np.zeros(0, dtype=np.int8),
-                     np.zeros((0, 2)), np.zeros((0, 4)), wide, np.empty(0, dtype=np.float32),
-                     ncand, wide_off, 0, support + skin)
+    wide_off = np.empty(nf + 1, np.int64)
+    width = MAX_CANDIDATES
+    while True:  # a row found as long as the width: again, in rows wider than the longest
+        wide = np.empty(nf * width, dtype=np.int32)
+        strided_rows(nf, width, wide_off)
+        most = pair_list(nf, px, py, h, grid, start, order, xs, ys, np.zeros(0, dtype=np.int8),
+                         np.zeros((0, 2)), np.zeros((0, 4)), wide, np.empty(0, dtype=np.float32),
+                         ncand, wide_off, 0, support + skin)
+        if most < width:  # a full row's last slot takes the writes of the candidates after
+            break
+        width = most + 1
     off = np.zeros(nf + 1, dtype=np.int64)
-    if most > MAX_CANDIDATES:
-        return pool, np.empty(0, dtype=np.int32), off, most
     for a in range(nf):
         off[a + 1] = off[a] + ncand[a]
     cand = np.empty(off[nf], dtype=np.int32)

@@ -115,6 +115,28 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
     assert cut > 0  # some pairs were seen through the obstacle, and cut by both
 
 
+def test_rows_longer_than_the_build_width_are_found_whole():
+    """The widest skin on a crowd three times as dense as the lattice at the obstacle's foot,
+    where a particle sees the fluid and the images of bed and face: rows longer than
+    ``MAX_CANDIDATES`` (they once overflowed the build) hold every candidate, fluid and pool
+    images, within 2h + skin, as a brute-force search finds them."""
+    s = _solver("slope20_h5", {"sph.dx": 0.01, "run.t_end": 0.01})
+    segments, concave, convex, _ = s.walls
+    rng = np.random.default_rng(3)
+    xa, ya = rng.uniform(0.96, 0.9945, 150), rng.uniform(0.0005, 0.04, 150)
+    x, y = np.concatenate([s.x, xa]), np.concatenate([s.y, ya])
+    h, skin = s.h, 1.0 * s.h
+    pool, cand, off, most = verlet.build(x, y, h, skin, s.prm[st.PERIOD], segments, concave,
+                                         convex)
+    assert most > verlet.MAX_CANDIDATES
+    assert most == np.diff(off).max() and off[-1] == len(cand)
+    px, py = np.concatenate([x, pool[:, 0]]), np.concatenate([y, pool[:, 1]])
+    reach2 = (2.0 * h + skin) ** 2
+    for a in np.flatnonzero(x > 0.9):
+        near = np.flatnonzero((px - x[a]) ** 2 + (py - y[a]) ** 2 < reach2)
+        np.testing.assert_array_equal(np.sort(cand[off[a]:off[a + 1]]), near[near != a])
+
+
 @pytest.mark.parametrize("name, over, tol", [
     # obstacle, implicit viscosity: rounding may move the solver's stop by an iteration, so
     # the velocities agree to the solver's tolerance
