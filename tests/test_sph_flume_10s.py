@@ -137,11 +137,12 @@ def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explici
 def test_at_the_default_resolution_too():
     """The same at dx = 6 mm, the resolution of issue 5's 10 s time-to-solution target, against
     the explicit run stored there (753 thousand steps, 752 thousand viscous-bound; this run's
-    114 thousand are acoustic-bound). Measured (particles in column order, 2 threads): front
-    L2 0.19 %, depth RMS 1.7 / 2.0 / 1.7 % and peaks 1.0 / 2.1 / 0.5 % at X1-X3, filtered
-    window peak 5.0 % (tolerance 6 %; in the scene's order 0.20 %, 1.9 / 2.0 / 1.6 %,
-    1.1 / 2.1 / 0.5 %, 5.0 %). One realization against one: at this resolution the gated
-    metrics stayed within tolerance in both orders."""
+    114 thousand are acoustic-bound). Measured (particles in column order): front L2 0.19 %,
+    depth RMS 1.8 / 1.8 / 1.6 % and peaks 1.1 / 2.1 / 2.0 % at X1-X3, filtered window peak
+    5.0 % (tolerance 6 %; in session 15, before the solve's sums were serial: 0.19 %,
+    1.7 / 2.0 / 1.7 %, 1.0 / 2.1 / 0.5 %, 5.0 %, and in the scene's order 0.20 %,
+    1.9 / 2.0 / 1.6 %, 1.1 / 2.1 / 0.5 %, 5.0 %). One realization against one: at this
+    resolution the gated metrics stayed within tolerance in every realization run."""
     run = _run_10s({})
     stored = read_json(EXPLICIT_6MM / "run.json")
     assert stored["dx"] == run[0].sph.dx  # the default resolution, as stored
