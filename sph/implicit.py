@@ -101,9 +101,10 @@ def _pcg2(off, count, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     Two independent CG recurrences (each its own alpha and beta) share every matrix pass and
     vector loop. Only the matrix pass is parallel: a vector loop costs less serial than a
     parallel region's launch (``sph/__init__.py``), and its sums are then taken in one order
-    whatever the number of threads, so a run's bits do not depend on it. A is positive definite and symmetric up to the ghosts' densities (a ghost's
-    weight is that of the mirror pair but for them: 3e-5 relative at most on the flume at
-    dx = 1 cm, ``tests/test_sph_implicit.py``), close enough for CG. Stops when every residual
+    whatever the number of threads, so a run's bits do not depend on it. A is positive
+    definite and symmetric up to the ghosts' densities (a ghost's weight is that of the
+    mirror pair but for them: 3e-5 relative at most on the flume at dx = 1 cm,
+    ``tests/test_sph_implicit.py``), close enough for CG. Stops when every residual
     of both, scaled by its diagonal, is below ``tol``, tested as soon as the residuals are
     updated (a search direction made after the last update would not be used); a component
     that has converged is frozen (its step length set to zero). Returns the iterations.

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import literally, njit, prange
+from numba import literally, njit
 
 from .forces import (MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anchors, pair_list,
                      strided_rows)
@@ -368,8 +368,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
                 reorder(column_order(x, y, 2.0 * prm[H], prm[PERIOD]), x, y, u, v, rho, m,
                         rho_acc, du_last, dv_last, ids)
         if rebuild:
-            pool, cand, cand_off, most_c = build(x, y, prm[H], skin, prm[PERIOD], segments,
-                                                 concave, convex)
+            pool, cand, cand_off, _ = build(x, y, prm[H], skin, prm[PERIOD], segments,
+                                            concave, convex)
             if cand.shape[0] > nbr.shape[0]:  # the pairs fill the candidates' rows
                 raise RuntimeError("more Verlet candidates than the pair list holds "
                                    "(compressed, or sph.neighbour_skin too large)")

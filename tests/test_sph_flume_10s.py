@@ -155,7 +155,8 @@ def test_at_the_default_resolution_too():
 @pytest.mark.xfail(strict=True, reason=(
     "misses the a-priori [scheme] rule on metrics the issue does not name (dx = 1 cm, 10 s, "
     "three implicit realizations against six explicit ones): front max difference 0.28 m "
-    "(one instant), time of the depth peak at X1 / X2 / X3 0.07 / 0.04 / 0.08 s (flat peaks), "
+    "(one instant; 2.4 cm once aligned), time of the depth peak at X1 / X2 / X3 0.07 / 0.04 / "
+    "0.08 s (flat peaks), "
     "momentum at T_max at X1 / X2 / X3 56 / 8 / 13 % (the flow has nearly stopped), time of "
     "the filtered pressure peak 0.07 s (two maxima of similar height), residual window "
     "pressure 13 % (a maximum over a few particles: 1.00-1.37 kPa over six implicit "
