@@ -116,10 +116,10 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
 
 
 def test_rows_longer_than_the_build_width_are_found_whole():
-    """The widest skin on a crowd three times as dense as the lattice at the obstacle's foot,
-    where a particle sees the fluid and the images of bed and face: rows longer than
-    ``MAX_CANDIDATES`` (they once overflowed the build) hold every candidate, fluid and pool
-    images, within 2h + skin, as a brute-force search finds them."""
+    """The widest skin on a crowd about ten times as dense as the lattice at the obstacle's
+    foot, where a particle sees the fluid and the images of bed and face: rows longer than
+    ``MAX_CANDIDATES`` (up to 338 here; they once overflowed the build) hold every candidate,
+    fluid and pool images, within 2h + skin, as a brute-force search finds them."""
     s = _solver("slope20_h5", {"sph.dx": 0.01, "run.t_end": 0.01})
     segments, concave, convex, _ = s.walls
     rng = np.random.default_rng(3)
