@@ -8,10 +8,10 @@ A baseline is keyed by a hash of what determines its results:
 
 Keys leave out what does not change a result: ``run.snapshot_interval`` (field dumps),
 ``foam.ranks`` and ``foam.write_interval`` (how a run is executed and how often full fields are
-written), ``sph.threads`` (no bit: ``tests/test_sph_threads.py``), ``sph.neighbour_skin``
-and ``sph.reorder`` (they change only the order of sums: ``tests/test_sph_verlet.py``), and
-for the VOF side ``run.t_end``: a baseline run longer than the run it is compared with serves
-it over the common time (the comparison says so).
+written), ``sph.threads``, ``sph.neighbour_skin`` and ``sph.reorder`` (they change only the
+order of sums: ``tests/test_sph_verlet.py``), and for the VOF side ``run.t_end``: a baseline
+run longer than the run it is compared with serves it over the common time (the comparison
+says so).
 
 The key is recomputed from the ``case_toml`` the adapters record in ``run.json``, so baselines
 stored by another tool (``compare.foam_baselines``) are checked the same way. A baseline is

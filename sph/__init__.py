@@ -11,12 +11,6 @@ import os
 # sleeps at once and waking it costs 50-75 us per region on an Intel VM (2.1 us spinning;
 # slope20_h5 to 0.6 s on 2 threads, whole process: 18.7 s passive, 6.9 s spinning), 18.6 us
 # on an AMD one (4.4 spinning; whole process 0.99). So a worker spins a while, then sleeps.
-#
-# Spinning, a region still costs about 4.5 us to launch (AMD VM, 2 threads), five times a
-# serial loop of u += dt a over the default flume's 3,750 particles (0.86 us); at 160k the
-# parallel loop wins by 10 us of a ~70 ms step. So the loops with O(1) work per particle
-# (kick, drift, wall guard, CG's vector updates and dot products) are serial and only the
-# passes over pairs are parallel; serial sums also give the same bits on any thread count.
 OPENMP_ENV = {"OMP_WAIT_POLICY": "PASSIVE", "GOMP_SPINCOUNT": "100000"}
 for _key, _value in OPENMP_ENV.items():
     os.environ.setdefault(_key, _value)

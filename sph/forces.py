@@ -280,20 +280,20 @@ def largest(count, nf):
     return most
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, parallel=True, inline="always")
 def reciprocals(rho):
     """1 / rho of every particle: one division each, not one per pair."""
     out = np.empty(rho.shape[0])
-    for i in range(rho.shape[0]):
+    for i in prange(rho.shape[0]):
         out[i] = 1.0 / rho[i]
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, parallel=True, inline="always")
 def volumes(m, rho, wanted):
     """m / rho of every particle (empty unless ``wanted``)."""
     out = np.empty(rho.shape[0] if wanted else 0)
-    for i in range(out.shape[0]):
+    for i in prange(out.shape[0]):
         out[i] = m[i] / rho[i]
     return out
 

@@ -87,10 +87,18 @@ def _row_times(a, row, width, col, coef, da, xu, xv):
 @njit(cache=True, parallel=True, inline="always")
 def _apply2(off, count, col, coef, diag, xu, xv, ou, ov):
     """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights (row a: ``count[a]``
-    entries from ``off[a]``): one pass over the matrix for both velocity components."""
+    entries from ``off[a]``): one pass over the matrix for both velocity components; returns
+    xu . ou and xv . ov (CG's step length needs them: a parallel loop of their own would cost
+    another pass and another launch)."""
+    dot_u = 0.0
+    dot_v = 0.0
     for a in prange(xu.shape[0]):
         row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
-        ou[a], ov[a] = _row_times(a, row, count[a], col, coef, diag[a], xu, xv)
+        su, sv = _row_times(a, row, count[a], col, coef, diag[a], xu, xv)
+        ou[a], ov[a] = su, sv
+        dot_u += xu[a] * su
+        dot_v += xv[a] * sv
+    return dot_u, dot_v
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -99,12 +107,9 @@ def _pcg2(off, count, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     start (xu, xv) and its residual (ru, rv) = b - A x (``viscous_system``); both updated.
 
     Two independent CG recurrences (each its own alpha and beta) share every matrix pass and
-    vector loop. Only the matrix pass is parallel: a vector loop costs less serial than a
-    parallel region's launch (``sph/__init__.py``), and its sums are then taken in one order
-    whatever the number of threads, so a run's bits do not depend on it. A is positive
-    definite and symmetric up to the ghosts' densities (a ghost's weight is that of the
-    mirror pair but for them: 3e-5 relative at most on the flume at dx = 1 cm,
-    ``tests/test_sph_implicit.py``), close enough for CG. Stops when every residual
+    parallel loop. A is positive definite and symmetric up to the ghosts' densities (a ghost's
+    weight is that of the mirror pair but for them: 3e-5 relative at most on the flume at
+    dx = 1 cm, ``tests/test_sph_implicit.py``), close enough for CG. Stops when every residual
     of both, scaled by its diagonal, is below ``tol``, tested as soon as the residuals are
     updated (a search direction made after the last update would not be used); a component
     that has converged is frozen (its step length set to zero). Returns the iterations.
@@ -116,7 +121,7 @@ def _pcg2(off, count, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     rzv = 0.0
     wu = 0.0
     wv = 0.0
-    for a in range(n):
+    for a in prange(n):
         zu[a], zv[a] = ru[a] / diag[a], rv[a] / diag[a]
         pu[a], pv[a] = zu[a], zv[a]
         rzu += ru[a] * zu[a]
@@ -126,19 +131,14 @@ def _pcg2(off, count, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     if wu < tol and wv < tol:
         return 0
     for it in range(max_iter):
-        _apply2(off, count, col, coef, diag, pu, pv, qu, qv)
-        pqu = 0.0
-        pqv = 0.0
-        for a in range(n):
-            pqu += pu[a] * qu[a]
-            pqv += pv[a] * qv[a]
+        pqu, pqv = _apply2(off, count, col, coef, diag, pu, pv, qu, qv)
         au = rzu / pqu if wu >= tol and pqu > 0.0 else 0.0
         av = rzv / pqv if wv >= tol and pqv > 0.0 else 0.0
         rzu_new = 0.0
         rzv_new = 0.0
         wu = 0.0
         wv = 0.0
-        for a in range(n):
+        for a in prange(n):
             xu[a] += au * pu[a]
             xv[a] += av * pv[a]
             ru[a] -= au * qu[a]
@@ -153,13 +153,13 @@ def _pcg2(off, count, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
         bu_ = rzu_new / rzu if au != 0.0 and rzu > 0.0 else 0.0
         bv_ = rzv_new / rzv if av != 0.0 and rzv > 0.0 else 0.0
         rzu, rzv = rzu_new, rzv_new
-        for a in range(n):
+        for a in prange(n):
             pu[a] = zu[a] + bu_ * pu[a]
             pv[a] = zv[a] + bv_ * pv[a]
     return max_iter
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, parallel=True, inline="always")
 def start(u, v, du, dv, u_star, v_star):
     """Write CG's start into (u, v), which hold u* on entry (copied to ``u_star``, ``v_star``):
     u* plus the correction u - u* extrapolated from the last two steps', 2 du[0] - du[1]
@@ -168,12 +168,12 @@ def start(u, v, du, dv, u_star, v_star):
     or u* + du[0].
     Returns the largest speed of u* (the solve's tolerance is taken relative to it)."""
     scale = 1e-12
-    for a in range(u.shape[0]):
+    for a in prange(u.shape[0]):
         us, vs = u[a], v[a]
         u_star[a], v_star[a] = us, vs
         u[a] = us + 2.0 * du[0, a] - du[1, a]
         v[a] = vs + 2.0 * dv[0, a] - dv[1, a]
-        scale = max(scale, abs(us), abs(vs))
+        scale = max(scale, max(abs(us), abs(vs)))  # a prange reduction takes two arguments
     return scale
 
 
@@ -185,7 +185,7 @@ def solve(u_star, v_star, off, count, col, coef, diag, u, v, ru, rv, tol, max_it
     step's first.
     """
     its = _pcg2(off, count, col, coef, diag, ru, rv, u, v, tol, max_iter)
-    for a in range(u_star.shape[0]):
+    for a in prange(u_star.shape[0]):
         du[1, a], dv[1, a] = du[0, a], dv[0, a]
         du[0, a], dv[0, a] = u[a] - u_star[a], v[a] - v_star[a]
     return its

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import literally, njit
+from numba import literally, njit, prange
 
 from .forces import (MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anchors, pair_list,
                      strided_rows)
@@ -227,7 +227,7 @@ def reorder(order, x, y, u, v, rho, m, rho_acc, du, dv, ids):
     ids[:] = ids[order]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def clamp(x, y, u, v, prm, flg, rects, scheme):
     """Push particles that crossed a wall or entered an obstacle back out; returns the count
     and how many of them were deeper than ``CONTACT`` h inside.
@@ -240,7 +240,7 @@ def clamp(x, y, u, v, prm, flg, rects, scheme):
     length, height = prm[LENGTH], prm[HEIGHT]
     n = 0
     deep = 0
-    for i in range(x.shape[0]):
+    for i in prange(x.shape[0]):
         moved = False
         depth = 0.0
         if y[i] < 0.0:
@@ -395,7 +395,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
-        for i in range(nf):
+        for i in prange(nf):
             speed2 = max(speed2, u[i] * u[i] + v[i] * v[i])
             accel2 = max(accel2, dudt[i] * dudt[i] + dvdt[i] * dvdt[i])
             rho_min = min(rho_min, rho[i])
@@ -406,7 +406,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
             dt = t_cut - acc[T]
             last = True
-        for i in range(nf):
+        for i in prange(nf):
             u[i] += dt * dudt[i]
             v[i] += dt * dvdt[i]
         if implicit:
@@ -415,7 +415,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1
-        for i in range(nf):
+        for i in prange(nf):
             x[i] += dt * u[i]
             y[i] += dt * v[i]
         acc[T] = t_cut if last else acc[T] + dt

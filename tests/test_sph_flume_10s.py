@@ -11,10 +11,9 @@ implicit viscosity through "auto"), one run checked against two references nobod
   ones (a time integration that moved a result by a sizeable part of the SPH-VOF difference
   would not be an acceptable shortcut). At this resolution rounding alone moves some of them
   by as much: the depth peak at X3 spreads 70.1-71.2 mm over the explicit realizations and
-  70.8-71.6 mm over six implicit ones (both orders, skins 0.2-0.4; 70.6-73.8 over eight
-  before the implicit solve's sums were serial, session 16), so one pair of runs judges its
-  noise as much as the scheme (0.07-2.2 % apart over the 36 pairs, 0.03-5.3 % over 48
-  before, for a 4 % tolerance; the means of the six and the six differ by 0.9 %). Three
+  70.6-73.8 mm over eight implicit ones (1 and 2 threads, both orders, skins 0.2-0.4), so
+  one pair of runs judges its noise as much as the scheme (0.03-5.3 % apart over the 48
+  pairs, for a 4 % tolerance; the means of the eight and the six differ by 1.3 %). Three
   implicit realizations are therefore compared with the six explicit ones (``compare.ensemble``: peaks on the ensemble means, series norms
   averaged over the pairs). The observables issue 5 names (front, depth at X1-X3, peak
   obstacle pressure) are gated; the others miss that rule where they are ill-conditioned or
@@ -27,8 +26,8 @@ implicit viscosity through "auto"), one run checked against two references nobod
   impact transients (the weakly compressible impact peak is c-bound and is reported, not
   tested, see docs/stability.md). A maximum over the few particles in the window moves by
   tens of percent with their arrangement: at dx = 1 cm the three implicit realizations give
-  1.09, 1.13 and 1.00 kPa (the six explicit ones 0.86-1.61), so their mean is compared:
-  1.07 kPa against interFoam's 1.25 (-14 %); the tolerance is the cross-code one of
+  1.54, 1.01 and 1.05 kPa (the six explicit ones 0.86-1.61), so their mean is compared:
+  1.20 kPa against interFoam's 1.25 (-4 %); the tolerance is the cross-code one of
   ``pressure.residual`` (30 %, 1.5 cm of pile on 5 cm).
 """
 from __future__ import annotations
@@ -126,10 +125,10 @@ def test_the_implicit_run_takes_the_acoustic_step(flume_10s):
 @pytest.mark.slow
 def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explicit):
     """The observables issue 5 names: front, depth at X1-X3, peak obstacle pressure.
-    Measured (dx = 1 cm, 10 s, the three realizations against the six): front L2 0.61 %,
-    depth RMS 3.2 / 2.4 / 3.1 % and peaks 0.09 / 0.50 / 0.81 % at X1-X3, filtered window peak
+    Measured (dx = 1 cm, 10 s, the three realizations against the six): front L2 0.63 %,
+    depth RMS 2.8 / 2.2 / 2.8 % and peaks 0.08 / 0.42 / 2.5 % at X1-X3, filtered window peak
     5.0 % (tolerances 2, 5, 4 and 6 %). Single pairs of the same runs: depth peak at X3
-    0.09-2.2 %."""
+    0.35-5.3 %."""
     assert_issue_metrics_pass(against_explicit)
 
 
@@ -137,12 +136,11 @@ def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explici
 def test_at_the_default_resolution_too():
     """The same at dx = 6 mm, the resolution of issue 5's 10 s time-to-solution target, against
     the explicit run stored there (753 thousand steps, 752 thousand viscous-bound; this run's
-    114 thousand are acoustic-bound). Measured (particles in column order): front L2 0.19 %,
-    depth RMS 1.8 / 1.8 / 1.6 % and peaks 1.1 / 2.1 / 2.0 % at X1-X3, filtered window peak
-    5.0 % (tolerance 6 %; in session 15, before the solve's sums were serial: 0.19 %,
-    1.7 / 2.0 / 1.7 %, 1.0 / 2.1 / 0.5 %, 5.0 %, and in the scene's order 0.20 %,
-    1.9 / 2.0 / 1.6 %, 1.1 / 2.1 / 0.5 %, 5.0 %). One realization against one: at this
-    resolution the gated metrics stayed within tolerance in every realization run."""
+    114 thousand are acoustic-bound). Measured (particles in column order, 2 threads): front
+    L2 0.19 %, depth RMS 1.7 / 2.0 / 1.7 % and peaks 1.0 / 2.1 / 0.5 % at X1-X3, filtered
+    window peak 5.0 % (tolerance 6 %; in the scene's order 0.20 %, 1.9 / 2.0 / 1.6 %,
+    1.1 / 2.1 / 0.5 %, 5.0 %). One realization against one: at this resolution the gated
+    metrics stayed within tolerance in both orders."""
     run = _run_10s({})
     stored = read_json(EXPLICIT_6MM / "run.json")
     assert stored["dx"] == run[0].sph.dx  # the default resolution, as stored
@@ -156,11 +154,9 @@ def test_at_the_default_resolution_too():
     "misses the a-priori [scheme] rule on metrics the issue does not name (dx = 1 cm, 10 s, "
     "three implicit realizations against six explicit ones): front max difference 0.28 m "
     "(one instant; 2.4 cm once aligned), time of the depth peak at X1 / X2 / X3 0.07 / 0.04 / "
-    "0.08 s (flat peaks), "
-    "momentum at T_max at X1 / X2 / X3 56 / 8 / 13 % (the flow has nearly stopped), time of "
-    "the filtered pressure peak 0.07 s (two maxima of similar height), residual window "
-    "pressure 13 % (a maximum over a few particles: 1.00-1.37 kPa over six implicit "
-    "realizations); integrated momentum, which missed it in single pairs, is within it on "
-    "the ensembles"))
+    "0.09 s (flat peaks), momentum at T_max at X1 / X3 40 / 16 % (the flow has nearly "
+    "stopped), time of the filtered pressure peak 0.07 s (two maxima of similar height); "
+    "integrated momentum and the residual window pressure, which missed it in single pairs, "
+    "are within it on the ensembles"))
 def test_implicit_viscosity_within_every_scheme_tolerance(against_explicit):
     assert not against_explicit.failed()
