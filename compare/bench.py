@@ -31,7 +31,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 RESERVOIR_AREA = 0.45 * 0.3  # m^2, slope20_h5: N ~ RESERVOIR_AREA / dx^2
 SIZES = (2500, 10000, 40000, 160000)
@@ -191,6 +191,39 @@ def child_cost(res: dict[str, Any]) -> dict[str, float]:
     return {"wall": stats(rates["ns_per_particle_step"])["median"],
             "cpu": stats(rates["cpu_ns_per_particle_step"])["median"],
             "particles": stats(rates["particles_per_step"])["median"]}
+
+
+def alternated_pairs(plan: Plan, label: str, sides: tuple[str, str],
+                     spec_of: Callable[[str, int], dict[str, Any]],
+                     on_result: Callable[[str, dict[str, Any]], None] | None = None
+                     ) -> tuple[dict[str, list[dict[str, float]]], list[dict[str, float]],
+                                list[str]]:
+    """``plan.repeats`` pairs of children, the two sides alternated (a b, b a, a b, ...) so
+    that a drift of the host's speed falls on both: child ``spec_of(side, i)`` of pair i;
+    ``on_result(side, result)`` sees each child that timed a block. Returns each side's child
+    costs (``child_cost``), the same-pair ratios a / b (wall, CPU) and the failures (the
+    alternated parts, ``bench_specialise`` and ``bench_order``)."""
+    costs: dict[str, list[dict[str, float]]] = {side: [] for side in sides}
+    pairs: list[dict[str, float]] = []
+    errors: list[str] = []
+    a, b = sides
+    for i in range(plan.repeats):
+        this: dict[str, dict[str, float]] = {}
+        for side in sides if i % 2 == 0 else sides[::-1]:
+            r = sph_child(spec_of(side, i))
+            if not r["ok"] or not r["result"]["blocks"]:
+                errors.append(f"{side} child {i + 1}: {r['error'] or 'no timed block'}")
+                say(plan, f"{label} {side} FAILED: {errors[-1]}")
+                continue
+            this[side] = child_cost(r["result"])
+            costs[side].append(this[side])
+            if on_result is not None:
+                on_result(side, r["result"])
+        if len(this) == 2:
+            pairs.append({q: this[a][q] / this[b][q] for q in ("wall", "cpu")})
+            say(plan, f"{label} pair {i + 1}: {a}/{b} wall {pairs[-1]['wall']:.3f}, "
+                f"CPU {pairs[-1]['cpu']:.3f}")
+    return costs, pairs, errors
 
 
 def summarise_pairs(row: dict[str, Any], costs: dict[str, list[dict[str, float]]],

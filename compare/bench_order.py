@@ -25,14 +25,9 @@ from pathlib import Path
 from typing import Any
 
 from . import bench
-from .bench import Plan, child_cost, say, summarise_pairs
+from .bench import Plan, alternated_pairs, say, summarise_pairs
 
 ORDERS = ("column", "scene")
-
-
-def pair_order(i: int) -> tuple[str, str]:
-    """The order of the two children in pair ``i``: column scene, scene column, ..."""
-    return ORDERS if i % 2 == 0 else ORDERS[::-1]
 
 
 def bench_order(plan: Plan, work: Path) -> dict[str, Any]:
@@ -51,26 +46,13 @@ def bench_order(plan: Plan, work: Path) -> dict[str, Any]:
     row["fluid_particles"] = int(r["result"]["fluid_particles"])
     say(plan, f"order {case}: state at t = {r['result']['t_reached']:.3g} s in "
         f"{r['result']['wall_s']:.0f} s")
-    costs: dict[str, list[dict[str, float]]] = {o: [] for o in ORDERS}
-    pairs: list[dict[str, float]] = []
-    errors = []
-    for i in range(plan.repeats):
-        this: dict[str, dict[str, float]] = {}
-        for order in pair_order(i):
-            spec = {"case": case, "overrides": over, "threads": 2, "from_state": str(state),
-                    "reorder": order == "column", "warm_steps": plan.order_steps // 4,
-                    "steps": plan.order_steps, "repeats": plan.order_blocks}
-            r = bench.sph_child(spec)
-            if not r["ok"] or not r["result"]["blocks"]:
-                errors.append(f"{order} child {i + 1}: {r['error'] or 'no timed block'}")
-                say(plan, f"order {case} FAILED: {errors[-1]}")
-                continue
-            this[order] = child_cost(r["result"])
-            costs[order].append(this[order])
-        if len(this) == 2:
-            pairs.append({q: this["column"][q] / this["scene"][q] for q in ("wall", "cpu")})
-            say(plan, f"order {case} pair {i + 1}: column/scene wall {pairs[-1]['wall']:.3f}, "
-                f"CPU {pairs[-1]['cpu']:.3f}")
+
+    def spec_of(order: str, i: int) -> dict[str, Any]:
+        return {"case": case, "overrides": over, "threads": 2, "from_state": str(state),
+                "reorder": order == "column", "warm_steps": plan.order_steps // 4,
+                "steps": plan.order_steps, "repeats": plan.order_blocks}
+
+    costs, pairs, errors = alternated_pairs(plan, f"order {case}", ORDERS, spec_of)
     summarise_pairs(row, costs, pairs, errors)
     row["ok"] = bool(pairs)
     if not pairs:

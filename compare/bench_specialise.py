@@ -28,15 +28,10 @@ from pathlib import Path
 from typing import Any
 
 from . import bench
-from .bench import MAX_BLOCK_STEPS, Plan, child_cost, say, summarise_pairs
+from .bench import MAX_BLOCK_STEPS, Plan, alternated_pairs, say, summarise_pairs
 from .bench_sph import STATE_FIELDS
 
 PATHS = ("specialised", "general")
-
-
-def pair_order(i: int) -> tuple[str, str]:
-    """The order of the two paths in pair ``i``: S G, G S, S G, ..."""
-    return PATHS if i % 2 == 0 else PATHS[::-1]
 
 
 def child_spec(case: str, dx: float, path: str, warm_steps: int, steps: int, blocks: int,
@@ -90,30 +85,18 @@ def bench_case(plan: Plan, work: Path, case: str, dx: float) -> dict[str, Any]:
         return row
     steps = steps_per_block(plan, n)
     row.update(steps=steps, blocks=plan.specialise_blocks, warm_steps=max(2, steps // 4))
-    costs: dict[str, list[dict[str, float]]] = {p: [] for p in PATHS}
     digests: dict[str, list[str]] = {p: [] for p in PATHS}
     totals: set[int] = set()
-    pairs: list[dict[str, float]] = []
-    errors = []
-    for i in range(plan.repeats):
-        this: dict[str, dict[str, float]] = {}
-        for path in pair_order(i):
-            out = work / f"specialise-{case}-{path}.npz" if i == 0 else None
-            r = bench.sph_child(child_spec(case, dx, path, row["warm_steps"], steps,
-                                           plan.specialise_blocks, out))
-            if not r["ok"] or not r["result"]["blocks"]:
-                errors.append(f"{path} child {i + 1}: {r['error'] or 'no timed block'}")
-                say(plan, f"specialise {case} {path} FAILED: {errors[-1]}")
-                continue
-            res = r["result"]
-            this[path] = child_cost(res)
-            costs[path].append(this[path])
-            digests[path].append(res["state_sha256"])
-            totals.add(int(res["steps_total"]))
-        if len(this) == 2:
-            pairs.append({q: this["specialised"][q] / this["general"][q] for q in ("wall", "cpu")})
-            say(plan, f"specialise {case} pair {i + 1}: specialised/general wall "
-                f"{pairs[-1]['wall']:.3f}, CPU {pairs[-1]['cpu']:.3f}")
+
+    def spec_of(path: str, i: int) -> dict[str, Any]:
+        out = work / f"specialise-{case}-{path}.npz" if i == 0 else None
+        return child_spec(case, dx, path, row["warm_steps"], steps, plan.specialise_blocks, out)
+
+    def record(path: str, res: dict[str, Any]) -> None:
+        digests[path].append(res["state_sha256"])
+        totals.add(int(res["steps_total"]))
+
+    costs, pairs, errors = alternated_pairs(plan, f"specialise {case}", PATHS, spec_of, record)
     summarise_pairs(row, costs, pairs, errors)
     row["steps_total"] = sorted(totals)
     row["digests"] = {p: sorted(set(digests[p])) for p in PATHS}
