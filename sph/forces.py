@@ -377,28 +377,14 @@ def continuity_and_gradient(nf, x, y, period, u, v, us, vs, rho, m, rheo, count,
     return mu_big
 
 
-@njit(cache=True, inline="always")
-def implicit_weight(kab, mu_a, mu_b, f, r2, eta2, scheme):
-    """The weight |k_ab| of pair (a, b) in the viscous operator sum_b k_ab (u_a - u_b) of
-    ``momentum``'s Laplacian form and ``implicit``'s system: -kab mu_ab f r^2 / (r^2 + eta^2),
-    with kab = m_b / (rho_a rho_b) and f = (dW/dr) / r <= 0; one division (mu_ab = 4 mu_a
-    mu_b / (mu_a + mu_b) folded in; 2 mu_a for one viscosity)."""
-    if scheme & VARIABLE_MU:
-        return -(kab * 4.0 * mu_a * mu_b * f * r2) / ((mu_a + mu_b) * (r2 + eta2))
-    return -(kab * 2.0 * mu_a * f * r2) / (r2 + eta2)
-
-
 @njit(cache=True, parallel=True)
 def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha,
-             eta2, gx, gy, count, nbr, pf, off, mu, parent, sign, dudt, dvdt, col, coef, ksum,
-             scheme):
+             eta2, gx, gy, count, nbr, pf, off, mu, dudt, dvdt, scheme):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).
 
     Viscous terms per ``scheme``: with STRESS, the viscous stress T in the stress form (the
-    paper's); with IMPLICIT, the weights of that form's backward-Euler system instead
-    (``implicit_weight``: ``col``, ``coef``, ``ksum``, in the pairs' rows; ``parent``,
-    ``sign``: ``implicit.links``), solved once dt is known; otherwise Morris et al.'s (1997)
-    form with variable viscosity,
+    paper's); otherwise (and not IMPLICIT, where ``implicit`` applies it) Morris et al.'s
+    (1997) form with variable viscosity,
     sum_b m_b mu_ab (x_ab . grad W) u_ab / (rho_a rho_b (r^2 + eta^2)), which sees the odd-even
     velocity modes that the stress form (two first derivatives) leaves undamped.
     mu_ab = 4 mu_a mu_b / (mu_a + mu_b), twice the harmonic mean, carries the shear stress
@@ -415,7 +401,6 @@ def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_soun
         # in the loop, not before it: see ``gradient_needed``
         stress = (scheme & VISCOUS) != 0 and (scheme & STRESS) != 0
         laplacian = (scheme & VISCOUS) != 0 and (scheme & (STRESS | IMPLICIT)) == 0
-        implicit = (scheme & VISCOUS) != 0 and (scheme & IMPLICIT) != 0
         xa, ya, ua, va, ra, ira = x[a], y[a], u[a], v[a], rho[a], inv_rho[a]
         pa = p[a]
         sxa, sya, sxya = -pa, -pa, 0.0
@@ -425,7 +410,6 @@ def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_soun
             sxya = txy[a]
         ax = 0.0
         ay = 0.0
-        ks = 0.0
         row = np.uint64(off[a])
         for q in range(count[a]):
             k = row + np.uint64(q)
@@ -464,18 +448,5 @@ def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_soun
                 lv = kab * mab * f * r2 / (r2 + eta2)
                 ax += lv * (ua - u[b])
                 ay += lv * (va - v[b])
-            if implicit:
-                kv = implicit_weight(kab, mu[a], mu[b], f, r2, eta2, scheme)
-                j = parent[b]  # a ghost couples to its parent, times its sign
-                kvs = kv * np.float64(sign[b])
-                # the own mirror folds into the diagonal; its slot stays, weight zero: a row
-                # compacted past it made the loop's store index depend on the last branch.
-                # Selects, not branches: a branch here cost as much as the rest of the pass
-                own = np.int64(j) == np.int64(a)  # a is prange's unsigned index: compare as int64
-                ks += kv - (kvs if own else 0.0)
-                col[k] = j
-                coef[k] = 0.0 if own else kvs
         dudt[a] = ax + gx
         dvdt[a] = ay + gy
-        if implicit:
-            ksum[a] = ks

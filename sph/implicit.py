@@ -15,77 +15,78 @@ couplings through ghosts, which take the ghost's density (its parent's, extrapol
 hydrostatically: within 2 g h / c^2 relative). It is solved by conjugate gradients with a
 Jacobi preconditioner (Saad 2003, ch. 9), started from u* plus the correction extrapolated
 from the last two steps (``start``); the two velocity components share the matrix, so they
-are iterated together. The weights |k_ab| per unit time step come from the momentum pass
-(``forces.implicit_weight``), which has each pair's separation, densities and viscosities at
-hand; dt scales them in every product.
+are iterated together.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
+from .neighbours import min_image
 
 
 @njit(cache=True, parallel=True, inline="always")
-def links(nf, ghosts, parent, sign):
-    """The unknown each particle's velocity is (``parent``) and its factor (``sign``): a
-    fluid particle its own, 1; a ghost (rows of ``ghosts``, after the ``nf`` fluid particles)
-    its parent's, times the ghost's sign. Gathered by the momentum pass without a branch."""
-    for b in prange(parent.shape[0]):
-        if b < nf:
-            parent[b], sign[b] = b, 1.0
-        else:
-            parent[b], sign[b] = int(ghosts[b - nf, 2]), ghosts[b - nf, 6]
+def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, pf, off, col,
+                   coef, diag, bu, bv, xu, xv, ru, rv):
+    """Fill, for each fluid particle a, its row of ``col`` (fluid indices, one per pair), the
+    off-diagonal weights ``coef`` (dt |k_ab| s_b; zero for the own mirror, folded into the
+    diagonal) and ``diag`` (1 + dt sum |k_ab|), from the step's pair list (see
+    ``forces.pair_list``), in its rows: row a is ``off[a]:off[a] + count[a]``, as the pairs';
+    and the residual (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
 
-
-@njit(cache=True, parallel=True, inline="always")
-def residual(off, count, col, coef, ksum, dt, bu, bv, xu, xv, diag, ru, rv, zu, zv):
-    """CG's start from the weights ``momentum`` wrote (``col``, ``coef``: k_ab s_b per unit
-    time step, zero for the own mirror; ``ksum``: its row sums, less the own mirror's): the
-    diagonal ``diag`` = 1 + dt ksum, the residual (ru, rv) = (bu, bv) - A (xu, xv) and the
-    preconditioned one (zu, zv) = r / diag. Returns r . z and max |z| of each component.
-
-    The weights are computed where the momentum pass already has every pair's separation,
-    densities and viscosities, before dt is known (the force limit needs that pass's
-    accelerations); dt scales them here and in every product (``_row_times``): a pass of
-    their own read the positions, densities and viscosities of every pair once more.
+    The residual is taken from each row just written, while it is in cache: as a pass of its
+    own (``_apply2``) it read the whole matrix once more per step, and most steps of the flume
+    take one or two CG iterations. Both sum through ``_row_times``, so the residual is the
+    same to the bit.
     """
-    rzu = 0.0
-    rzv = 0.0
-    wu = 0.0
-    wv = 0.0
-    for a in prange(xu.shape[0]):
-        d = 1.0 + dt * ksum[a]
+    for a in prange(nf):
+        xa, ya, ra = x[a], y[a], rho[a]
+        d = 1.0
+        row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
+        n = count[a]
+        for q in range(n):
+            i = row + np.uint64(q)
+            b = nbr[i]
+            ub = np.uint32(b)  # unsigned: no negative-index wraparound per gather
+            ex, ey = min_image(xa - x[ub], period), ya - y[ub]
+            r2 = ex * ex + ey * ey
+            # one division per pair: mu_ab = 4 mu_a mu_b / (mu_a + mu_b) folded in
+            w = (-dt * m[ub] * 4.0 * mu[a] * mu[ub] * np.float64(pf[i]) * r2
+                 / ((mu[a] + mu[ub]) * ra * rho[ub] * (r2 + eta2)))
+            d += w
+            j, s = b, 1.0
+            if b >= nf:
+                j, s = int(ghosts[b - nf, 2]), ghosts[b - nf, 6]
+            ws = w * s
+            # the own mirror folds into the diagonal; its slot stays, weight zero: a row
+            # compacted past it made the loop's store index depend on the last branch
+            if j == np.int64(a):  # the prange index is unsigned: mixed, they compare as floats
+                d -= ws
+                ws = 0.0
+            col[i] = j
+            coef[i] = ws
         diag[a] = d
-        su, sv = _row_times(a, np.uint64(off[a]), count[a], col, coef, d, dt, xu, xv)
-        r_u, r_v = bu[a] - su, bv[a] - sv
-        ru[a], rv[a] = r_u, r_v
-        z_u, z_v = r_u / d, r_v / d
-        zu[a], zv[a] = z_u, z_v
-        rzu += r_u * z_u
-        rzv += r_v * z_v
-        wu = max(wu, abs(z_u))
-        wv = max(wv, abs(z_v))
-    return rzu, rzv, wu, wv
+        su, sv = _row_times(a, row, n, col, coef, d, xu, xv)
+        ru[a], rv[a] = bu[a] - su, bv[a] - sv
 
 
 @njit(cache=True, inline="always")
-def _row_times(a, row, width, col, coef, da, dt, xu, xv):
-    """Row a of A times (xu, xv): diagonal ``da``, ``width`` off-diagonal weights at ``row``
-    (unsigned) times ``dt``. The one place the product is summed, so the start's residual and
-    CG's matrix passes round alike."""
-    su, sv = 0.0, 0.0
+def _row_times(a, row, width, col, coef, da, xu, xv):
+    """Row a of A times (xu, xv): diagonal ``da``, ``width`` off-diagonal entries at ``row``
+    (unsigned). The one place the product is summed, so the system pass's residual and CG's
+    matrix passes round alike."""
+    su, sv = da * xu[a], da * xv[a]
     for k in range(width):
         cw = coef[row + np.uint64(k)]
         uj = np.uint32(col[row + np.uint64(k)])  # unsigned: no wraparound per gather
-        su += cw * xu[uj]
-        sv += cw * xv[uj]
-    return da * xu[a] - dt * su, da * xv[a] - dt * sv
+        su -= cw * xu[uj]
+        sv -= cw * xv[uj]
+    return su, sv
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _apply2(off, count, col, coef, diag, dt, xu, xv, ou, ov):
-    """(ou, ov) = A (xu, xv) with A = diag - dt off-diagonal weights (row a: ``count[a]``
+def _apply2(off, count, col, coef, diag, xu, xv, ou, ov):
+    """(ou, ov) = A (xu, xv) with A = diag - off-diagonal weights (row a: ``count[a]``
     entries from ``off[a]``): one pass over the matrix for both velocity components; returns
     xu . ou and xv . ov (CG's step length needs them: a parallel loop of their own would cost
     another pass and another launch)."""
@@ -93,7 +94,7 @@ def _apply2(off, count, col, coef, diag, dt, xu, xv, ou, ov):
     dot_v = 0.0
     for a in prange(xu.shape[0]):
         row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
-        su, sv = _row_times(a, row, count[a], col, coef, diag[a], dt, xu, xv)
+        su, sv = _row_times(a, row, count[a], col, coef, diag[a], xu, xv)
         ou[a], ov[a] = su, sv
         dot_u += xu[a] * su
         dot_v += xv[a] * sv
@@ -101,9 +102,9 @@ def _apply2(off, count, col, coef, diag, dt, xu, xv, ou, ov):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def _pcg2(off, count, col, coef, ksum, dt, diag, bu, bv, xu, xv, tol, max_iter):
+def _pcg2(off, count, col, coef, diag, ru, rv, xu, xv, tol, max_iter):
     """Jacobi-preconditioned conjugate gradients for A xu = bu and A xv = bv together, from the
-    start (xu, xv), updated in place; A from the weights (``residual``).
+    start (xu, xv) and its residual (ru, rv) = b - A x (``viscous_system``); both updated.
 
     Two independent CG recurrences (each its own alpha and beta) share every matrix pass and
     parallel loop. A is positive definite and symmetric up to the ghosts' densities (a ghost's
@@ -113,16 +114,24 @@ def _pcg2(off, count, col, coef, ksum, dt, diag, bu, bv, xu, xv, tol, max_iter):
     updated (a search direction made after the last update would not be used); a component
     that has converged is frozen (its step length set to zero). Returns the iterations.
     """
-    n = bu.shape[0]
-    ru, rv = np.empty(n), np.empty(n)
+    n = ru.shape[0]
     zu, pu, qu = np.empty(n), np.empty(n), np.empty(n)
     zv, pv, qv = np.empty(n), np.empty(n), np.empty(n)
-    rzu, rzv, wu, wv = residual(off, count, col, coef, ksum, dt, bu, bv, xu, xv, diag, ru, rv,
-                                pu, pv)
+    rzu = 0.0
+    rzv = 0.0
+    wu = 0.0
+    wv = 0.0
+    for a in prange(n):
+        zu[a], zv[a] = ru[a] / diag[a], rv[a] / diag[a]
+        pu[a], pv[a] = zu[a], zv[a]
+        rzu += ru[a] * zu[a]
+        rzv += rv[a] * zv[a]
+        wu = max(wu, abs(zu[a]))
+        wv = max(wv, abs(zv[a]))
     if wu < tol and wv < tol:
         return 0
     for it in range(max_iter):
-        pqu, pqv = _apply2(off, count, col, coef, diag, dt, pu, pv, qu, qv)
+        pqu, pqv = _apply2(off, count, col, coef, diag, pu, pv, qu, qv)
         au = rzu / pqu if wu >= tol and pqu > 0.0 else 0.0
         av = rzv / pqv if wv >= tol and pqv > 0.0 else 0.0
         rzu_new = 0.0
@@ -151,16 +160,16 @@ def _pcg2(off, count, col, coef, ksum, dt, diag, bu, bv, xu, xv, tol, max_iter):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def start(u, v, dudt, dvdt, dt, du, dv, u_star, v_star):
-    """The explicit part of the step, u* = u + dt du/dt (into ``u_star``, ``v_star``), and
-    CG's start in (u, v): u* plus the correction u - u* extrapolated from the last two steps',
-    2 du[0] - du[1] (rows of ``du``, ``dv``: the last step's, the one before; zeros at the
-    start). The correction varies smoothly from one step to the next, so the start is closer
-    than u* alone or u* + du[0].
+def start(u, v, du, dv, u_star, v_star):
+    """Write CG's start into (u, v), which hold u* on entry (copied to ``u_star``, ``v_star``):
+    u* plus the correction u - u* extrapolated from the last two steps', 2 du[0] - du[1]
+    (rows of ``du``, ``dv``: the last step's, the one before; zeros at the start). The
+    correction varies smoothly from one step to the next, so the start is closer than u* alone
+    or u* + du[0].
     Returns the largest speed of u* (the solve's tolerance is taken relative to it)."""
     scale = 1e-12
     for a in prange(u.shape[0]):
-        us, vs = u[a] + dt * dudt[a], v[a] + dt * dvdt[a]
+        us, vs = u[a], v[a]
         u_star[a], v_star[a] = us, vs
         u[a] = us + 2.0 * du[0, a] - du[1, a]
         v[a] = vs + 2.0 * dv[0, a] - dv[1, a]
@@ -169,14 +178,13 @@ def start(u, v, dudt, dvdt, dt, du, dv, u_star, v_star):
 
 
 @njit(cache=True, parallel=True, inline="always")
-def solve(u_star, v_star, off, count, col, coef, ksum, dt, diag, u, v, tol, max_iter, du, dv):
-    """Solve the viscous system, whose weights ``momentum`` wrote (see ``residual``), for
-    (u, v) from (u*, v*), started from ``start``'s (u, v), to the absolute tolerance ``tol``
-    (of every residual over its diagonal, written to ``diag``). Returns the iterations (both
+def solve(u_star, v_star, off, count, col, coef, diag, u, v, ru, rv, tol, max_iter, du, dv):
+    """Solve the viscous system for (u, v) from (u*, v*), started from ``start``'s (u, v),
+    whose residual is (ru, rv), to the absolute tolerance ``tol``. Returns the iterations (both
     components together); the corrections ``du``, ``dv`` are then shifted to hold this
     step's first.
     """
-    its = _pcg2(off, count, col, coef, ksum, dt, diag, u_star, v_star, u, v, tol, max_iter)
+    its = _pcg2(off, count, col, coef, diag, ru, rv, u, v, tol, max_iter)
     for a in prange(u_star.shape[0]):
         du[1, a], dv[1, a] = du[0, a], dv[0, a]
         du[0, a], dv[0, a] = u[a] - u_star[a], v[a] - v_star[a]

@@ -48,7 +48,7 @@ from .forces import (MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anch
                      strided_rows)
 from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
                      with_ghosts)
-from .implicit import links, solve, start
+from .implicit import solve, start, viscous_system
 from .neighbours import column_order, sorted_cells
 from .probes import window_sample
 from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
@@ -79,8 +79,8 @@ def work_arrays(nf: int) -> tuple:
     """Arrays the step loop reuses for ``nf`` fluid particles (or fewer, after outflow):
     pair list (count, nbr, (dW/dr)/r: flat, in rows whose starts come with the list: the Verlet
     candidates' or ``fresh_pairs``'), d rho/dt, viscosity, velocity gradient, accelerations,
-    the implicit system (columns, weights per unit dt, diagonal; in the pairs' rows; the
-    weights' row sums). Each step rewrites them before it reads them.
+    the implicit system (columns, weights, diagonal; in the pairs' rows). Each step rewrites
+    them before it reads them.
 
     The kernel factors and the implicit weights are float32: every pass reads them, and in
     float64 they outgrow the L2 cache at a few thousand particles (slope20_h5, dx = 6 mm,
@@ -94,8 +94,7 @@ def work_arrays(nf: int) -> tuple:
     return (np.zeros(nf, dtype=np.int64), np.zeros(cap, dtype=np.int32),
             np.zeros(cap, dtype=f32),
             np.zeros(nf), np.zeros(nf), np.zeros((nf, 4)), np.zeros(nf), np.zeros(nf),
-            np.zeros(cap, dtype=np.int32), np.zeros(cap, dtype=f32), np.zeros(nf),
-            np.zeros(nf))
+            np.zeros(cap, dtype=np.int32), np.zeros(cap, dtype=f32), np.zeros(nf))
 
 
 def list_state(nf: int) -> tuple:
@@ -310,17 +309,17 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
 
 
 @njit(cache=True, parallel=True)
-def viscous_solve(nf, dt, work, off, u, v, du, dv):
-    """The kick and the backward-Euler viscous correction of (u, v) in place, started from the
-    last two steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``), the system's
-    weights (written by ``momentum``) in the pair list's rows (starting at ``off``); returns
-    the solver iterations."""
-    count = work[0]
-    dudt, dvdt = work[6], work[7]
-    col, cf, diag, ksum = work[8:12]
-    u_star, v_star = np.empty(nf), np.empty(nf)
-    scale = start(u, v, dudt, dvdt, dt, du, dv, u_star, v_star)
-    return solve(u_star, v_star, off, count, col, cf, ksum, dt, diag, u, v, SOLVE_TOL * scale,
+def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
+    """Backward-Euler viscous correction of (u, v) in place, started from the last two
+    steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``), the system in the pair
+    list's rows (starting at ``off``); returns the solver iterations."""
+    count, nbr, pf = work[:3]
+    col, cf, diag = work[8:11]
+    u_star, v_star, ru, rv = np.empty(nf), np.empty(nf), np.empty(nf), np.empty(nf)
+    scale = start(u, v, du, dv, u_star, v_star)
+    viscous_system(nf, X, Y, prm[PERIOD], R, M, mu_all, gh, dt, prm[ETA2], count, nbr, pf, off,
+                   col, cf, diag, u_star, v_star, u, v, ru, rv)
+    return solve(u_star, v_star, off, count, col, cf, diag, u, v, ru, rv, SOLVE_TOL * scale,
                  SOLVE_MAX, du, dv)
 
 
@@ -390,13 +389,9 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if scheme & WINDOW:  # the literal test keeps the probe out of the other variants
             if sample:
                 window_sample(acc[T], nf, X, Y, P, M, R, prm[H], win, wbuf)
-        n_links = X.shape[0] if implicit else 0  # every image the pairs may name
-        parent, sign = np.empty(n_links, dtype=np.int32), np.empty(n_links, dtype=np.float32)
-        if implicit:
-            links(nf, gh, parent, sign)
         momentum(nf, X, Y, prm[PERIOD], U, V, US, VS, R, P, M, txx, txy, tyy, prm[H], prm[C],
                  prm[ALPHA], prm[ETA2], prm[GX], prm[GY], count, nbr, pf, cand_off, mu_all,
-                 parent, sign, dudt, dvdt, work[8], work[9], work[11], scheme)
+                 dudt, dvdt, scheme)
         speed2 = 0.0
         accel2 = 0.0
         rho_min = prm[RHO0]
@@ -411,15 +406,15 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
         if acc[T] + dt >= t_cut - 1e-12 * max(1.0, t_cut):
             dt = t_cut - acc[T]
             last = True
-        if implicit:  # the kick is the solve's first loop
-            n_its = viscous_solve(nf, dt, work, cand_off, u, v, du_last, dv_last)
+        for i in prange(nf):
+            u[i] += dt * dudt[i]
+            v[i] += dt * dvdt[i]
+        if implicit:
+            n_its = viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, cand_off, u, v,
+                                  du_last, dv_last)
             cnt[ITERS] += n_its
             if n_its >= SOLVE_MAX:
                 cnt[CAPPED] += 1
-        else:
-            for i in prange(nf):
-                u[i] += dt * dudt[i]
-                v[i] += dt * dvdt[i]
         for i in prange(nf):
             x[i] += dt * u[i]
             y[i] += dt * v[i]
