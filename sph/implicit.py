@@ -31,7 +31,7 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
     """Fill, for each fluid particle a, its row of ``col`` (fluid indices, one per pair), the
     off-diagonal weights ``coef`` (dt |k_ab| s_b; zero for the own mirror, folded into the
     diagonal) and ``diag`` (1 + dt sum |k_ab|), from the step's pair list (see
-    ``forces.pair_list``), in its rows: row a is ``off[a]:off[a] + count[a]``, as the pairs';
+    ``pairs.pair_list``), in its rows: row a is ``off[a]:off[a] + count[a]``, as the pairs';
     and the residual (ru, rv) = (bu, bv) - A (xu, xv) of CG's start.
 
     The residual is taken from each row just written, while it is in cache: as a pass of its
@@ -42,7 +42,7 @@ def viscous_system(nf, x, y, period, rho, m, mu, ghosts, dt, eta2, count, nbr, p
     for a in prange(nf):
         xa, ya, ra = x[a], y[a], rho[a]
         d = 1.0
-        row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
+        row = np.uint64(off[a])  # unsigned indices: see ``pairs.strided_rows``
         n = count[a]
         for q in range(n):
             i = row + np.uint64(q)
@@ -93,7 +93,7 @@ def _apply2(off, count, col, coef, diag, xu, xv, ou, ov):
     dot_u = 0.0
     dot_v = 0.0
     for a in prange(xu.shape[0]):
-        row = np.uint64(off[a])  # unsigned indices: see ``forces.strided_rows``
+        row = np.uint64(off[a])  # unsigned indices: see ``pairs.strided_rows``
         su, sv = _row_times(a, row, count[a], col, coef, diag[a], xu, xv)
         ou[a], ov[a] = su, sv
         dot_u += xu[a] * su

@@ -55,7 +55,7 @@ def grad_factor(r, inv_h, kfac):
 
     Both branches are computed and one is selected: where q < 1 or not is random from one pair
     to the next, so a branch would be mispredicted often, and a loop free of branches over a
-    particle's pairs vectorises (``forces.pair_weights``).
+    particle's pairs vectorises (``pairs.pair_weights``).
     """
     q = r * inv_h
     inner = kfac * (F32(-3.0) + F32(2.25) * q) * inv_h

@@ -44,12 +44,12 @@ import math
 import numpy as np
 from numba import literally, njit, prange
 
-from .forces import (MAX_PAIRS, continuity_and_gradient, momentum, obstacle_anchors, pair_list,
-                     strided_rows)
+from .forces import continuity_and_gradient, momentum
 from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
                      with_ghosts)
 from .implicit import solve, start, viscous_system
 from .neighbours import column_order, sorted_cells
+from .pairs import MAX_PAIRS, obstacle_anchors, pair_list, strided_rows
 from .probes import window_sample
 from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
 from .verlet import build, moved_beyond, neighbourhood_from_list

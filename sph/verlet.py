@@ -1,6 +1,6 @@
 """Verlet neighbour lists with a skin (Verlet 1967; Allen & Tildesley 2017, sec. 5.3).
 
-Building the pair list from the cell grid at every step (``forces.pair_list``) scans the
+Building the pair list from the cell grid at every step (``pairs.pair_list``) scans the
 3 x 3 block of 2h cells, about 46 candidates for 16 neighbours: it was 35-40 % of a flume step
 (measured on slope20_h5, dx = 6 mm). A Verlet list keeps, for each fluid particle, the
 candidates within 2h + s, found once in cells of side 2h + s (``build``), and each step only
@@ -22,11 +22,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .forces import (drop_blocked, keep_pair, largest, obstacle_anchors, pair_list, pair_weights,
-                     strided_rows)
 from .ghosts import ghost_table, refresh_ghosts, with_ghosts
 from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
+from .pairs import (drop_blocked, keep_pair, largest, obstacle_anchors, pair_list, pair_weights,
+                    strided_rows)
 from .scheme import OBSTACLES
 
 MAX_CANDIDATES = 96  # within 2.3 h: 21 on the flume at dx = 6 mm, 52 at most at t = 5 s
@@ -94,7 +94,7 @@ def moved_beyond(x, y, x_ref, y_ref, limit, period):
 
 @njit(cache=True, parallel=True, inline="always")
 def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, count, scheme):
-    """The pair list of ``forces.pair_list`` from the candidates: those within 2h, not seen
+    """The pair list of ``pairs.pair_list`` from the candidates: those within 2h, not seen
     through an obstacle (tested once the row is found: ``drop_blocked``), in the rows of the
     candidate list, which the passes then read through ``coff`` (a pair is a candidate, so a
     row cannot overflow; ``nbr`` and ``pf`` must hold ``coff[nf]`` entries). Ghost
@@ -104,7 +104,7 @@ def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, c
     inv_h, kfac = np.float32(1.0 / h), np.float32(sigma2d(h) / h)
     for a in prange(nf):
         xa, ya = x[a], y[a]
-        row, cap = np.uint64(coff[a]), coff[a + 1] - coff[a]  # see ``forces.strided_rows``
+        row, cap = np.uint64(coff[a]), coff[a + 1] - coff[a]  # see ``pairs.strided_rows``
         k = 0
         for q in range(cap):
             ub = np.uint32(cand[row + np.uint64(q)])  # unsigned: no wraparound per gather

@@ -10,7 +10,7 @@ from compare import cases
 from compare.sph_adapter import scene_of
 from sph import implicit
 from sph import stepper as st
-from sph.forces import MAX_PAIRS
+from sph.pairs import MAX_PAIRS
 from sph.solver import Solver
 
 

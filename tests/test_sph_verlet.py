@@ -14,7 +14,7 @@ from compare.case import CaseError
 from compare.sph_adapter import probes_of, scene_of
 from sph import stepper as st
 from sph import verlet
-from sph.forces import MAX_PAIRS
+from sph.pairs import MAX_PAIRS
 from sph.ghosts import ghost_table, make_ghosts, refresh_ghosts
 from sph.solver import Solver
 
