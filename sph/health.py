@@ -26,9 +26,9 @@ criteria, in the order they are tested:
     speed would.
 ``wall``
     A particle still outside the walls or inside an obstacle after the guard
-    (``stepper.clamp``) pushed it back: the guard could not restore it.
+    (``guard.clamp``) pushed it back: the guard could not restore it.
 ``guard``
-    The guard finding particles deeper than 0.1 h inside a wall (``stepper.clamp``; a
+    The guard finding particles deeper than 0.1 h inside a wall (``guard.clamp``; a
     particle merely touching the bed, pressed onto it in a thin layer, is contact, not a
     crossing: the split-ghost flume at dx = 1 cm makes up to 1 % contacts per step in its
     thin tail after 2 s) on more than ``guard_rate`` (1e-2) of the fluid particle-steps over

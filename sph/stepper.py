@@ -45,13 +45,14 @@ import numpy as np
 from numba import literally, njit, prange
 
 from .forces import continuity_and_gradient, momentum
+from .guard import CONTACT, clamp
 from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
                      with_ghosts)
 from .implicit import solve, start, viscous_system
 from .neighbours import column_order, sorted_cells
 from .pairs import MAX_PAIRS, obstacle_anchors, pair_list, strided_rows
 from .probes import window_sample
-from .scheme import IMPLICIT, OBSTACLES, SPLIT, STRESS, VISCOUS, WINDOW
+from .scheme import IMPLICIT, SPLIT, STRESS, VISCOUS, WINDOW
 from .verlet import build, moved_beyond, neighbourhood_from_list
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA, SKIN = \
@@ -59,10 +60,9 @@ H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOT
 UPSTREAM, DOWNSTREAM, TOP, OUTFLOW, REORDER = range(5)
 # counters (``cnt``): steps, steps since smoothing, clamps, acoustic / force / viscous bound,
 # implicit-solve iterations (sum), solves that hit the iteration cap, clamps of particles
-# found deeper than CONTACT h inside a wall (crossings, not contact)
+# found deeper than ``guard.CONTACT`` h inside a wall (crossings, not contact)
 STEPS, SINCE, CLAMPS, LIM0, ITERS, CAPPED, DEEP, REBUILDS = 0, 1, 2, 3, 6, 7, 8, 9
 N_COUNTERS = 10
-CONTACT = 0.1
 SOLVE_TOL, SOLVE_MAX = 1e-6, 500  # residual / diagonal, relative to the largest speed
 # float accumulators (``acc``): t, dt_last (0 once applied to the density), particle-steps,
 # fluid particle-steps, dt_min, dt_max, the last dt (for the log)
@@ -227,65 +227,6 @@ def reorder(order, x, y, u, v, rho, m, rho_acc, du, dv, ids):
     ids[:] = ids[order]
 
 
-@njit(cache=True, parallel=True)
-def clamp(x, y, u, v, prm, flg, rects, scheme):
-    """Push particles that crossed a wall or entered an obstacle back out; returns the count
-    and how many of them were deeper than ``CONTACT`` h inside.
-
-    A particle pressed onto a wall by gravity in a layer one or two particles thick touches
-    it (y ~ -1e-11): the kernel gradient vanishes as it meets its own mirror image, so
-    nothing pushes it back up before contact. Those are the guard's routine events in the
-    tail of a flume flow (thousands a second); a crossing deeper than 0.1 h is not.
-    """
-    length, height = prm[LENGTH], prm[HEIGHT]
-    n = 0
-    deep = 0
-    for i in prange(x.shape[0]):
-        moved = False
-        depth = 0.0
-        if y[i] < 0.0:
-            depth = max(depth, -y[i])
-            y[i] = -y[i]
-            v[i] = max(v[i], 0.0)
-            moved = True
-        if flg[TOP] and y[i] > height:
-            depth = max(depth, y[i] - height)
-            y[i] = 2 * height - y[i]
-            v[i] = min(v[i], 0.0)
-            moved = True
-        if flg[UPSTREAM] and x[i] < 0.0:
-            depth = max(depth, -x[i])
-            x[i] = -x[i]
-            u[i] = max(u[i], 0.0)
-            moved = True
-        if flg[DOWNSTREAM] and x[i] > length:
-            depth = max(depth, x[i] - length)
-            x[i] = 2 * length - x[i]
-            u[i] = min(u[i], 0.0)
-            moved = True
-        nr = rects.shape[0] if scheme & OBSTACLES else 0
-        for k in range(nr):
-            x0, y0, x1, y1 = rects[k, 0], rects[k, 1], rects[k, 2], rects[k, 3]
-            if x0 < x[i] < x1 and y0 < y[i] < y1:
-                d_up, d_down, d_top = x[i] - x0, x1 - x[i], y1 - y[i]
-                depth = max(depth, min(d_up, d_down, d_top))
-                if d_up <= d_down and d_up <= d_top:
-                    x[i] = x0 - d_up
-                    u[i] = min(u[i], 0.0)
-                elif d_down <= d_top:
-                    x[i] = x1 + d_down
-                    u[i] = max(u[i], 0.0)
-                else:
-                    y[i] = y1 + d_top
-                    v[i] = max(v[i], 0.0)
-                moved = True
-        if moved:
-            n += 1
-            if depth > CONTACT * prm[H]:
-                deep += 1
-    return n, deep
-
-
 @njit(cache=True, inline="always")
 def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
     """min(cfl h / (c + |u|max), f sqrt(h / |a|max), f_nu rho h^2 / mu); binding index.
@@ -333,7 +274,7 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
 
     Local names here must not repeat those of the inlined callees (``k``, ``it``, ...): numba's
     inliner can let a callee's local overwrite the caller's (seen: a neighbour count landing
-    in the time-step-limit index). ``neighbourhood_from_list``, ``momentum``, ``clamp`` and
+    in the time-step-limit index). ``neighbourhood_from_list``, ``momentum``, ``guard.clamp`` and
     ``viscous_solve`` are called, not inlined: numba compiles each on its own (for the literal
     switch word it is passed; the solve once for every implicit scene), which cut a cold
     compile of the flume's kernels by a third; ``rates`` stays inlined, faster so (README).
@@ -428,7 +369,8 @@ def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, co
             cnt[LIM0 + lim] += 1
             acc[DT_LOG] = dt
         cnt[STEPS] += 1
-        n_clamped, n_deep = clamp(x, y, u, v, prm, flg, rects, scheme)
+        n_clamped, n_deep = clamp(x, y, u, v, prm[LENGTH], prm[HEIGHT], CONTACT * prm[H],
+                                  flg[UPSTREAM], flg[DOWNSTREAM], flg[TOP], rects, scheme)
         cnt[CLAMPS] += n_clamped
         cnt[DEEP] += n_deep
         crossed = False
