@@ -45,9 +45,9 @@ import numpy as np
 from numba import literally, njit, prange
 
 from .forces import continuity_and_gradient, momentum
-from .guard import CONTACT, clamp
 from .ghosts import (GHOST_COLS, ghost_state, ghost_stress, ghost_table, slip_velocity,
                      with_ghosts)
+from .guard import CONTACT, clamp
 from .implicit import solve, start, viscous_system
 from .neighbours import column_order, sorted_cells
 from .pairs import MAX_PAIRS, obstacle_anchors, pair_list, strided_rows
