@@ -34,7 +34,7 @@ from numba import njit, prange
 
 from .neighbours import min_image
 from .rheology import apparent_viscosity, strain_rate
-from .scheme import DIFFUSION, IMPLICIT, STRESS, VARIABLE_MU, VISCOUS
+from .scheme import DIFFUSION, FASTMATH, IMPLICIT, STRESS, VARIABLE_MU, VISCOUS
 
 
 @njit(cache=True, parallel=True, inline="always")
@@ -134,7 +134,7 @@ def continuity_and_gradient(nf, x, y, period, u, v, us, vs, rho, m, rheo, count,
     return mu_big
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
 def momentum(nf, x, y, period, u, v, us, vs, rho, p, m, txx, txy, tyy, h, c_sound, alpha,
              eta2, gx, gy, count, nbr, pf, off, mu, dudt, dvdt, scheme):
     """Pass 2: acceleration of fluid particles (stress divergence, artificial viscosity, g).

@@ -52,7 +52,7 @@ from .implicit import solve, start, viscous_system
 from .neighbours import column_order, sorted_cells
 from .pairs import MAX_PAIRS, obstacle_anchors, pair_list, strided_rows
 from .probes import window_sample
-from .scheme import IMPLICIT, SPLIT, STRESS, VISCOUS, WINDOW
+from .scheme import FASTMATH, IMPLICIT, SPLIT, STRESS, VISCOUS, WINDOW
 from .verlet import build, moved_beyond, neighbourhood_from_list
 
 H, C, RHO0, P0, ALPHA, ETA2, GX, GY, CFL, FF, VF, LENGTH, HEIGHT, PERIOD, NSMOOTH, DELTA, SKIN = \
@@ -201,7 +201,7 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
     return mu_all, txx, txy, tyy, mu_big, US, VS
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
 def state_now(x, y, u, v, rho, m, rho_acc, prm, rheo, segments, concave, convex, rects, cnt,
               acc, work, scheme):
     """Steps 1-2 on their own, for probes between calls of ``run_steps`` (the pending density
@@ -249,7 +249,7 @@ def time_step(speed_max, accel_max, mu_big, rho_min, prm, scheme):
     return dt, lim_k
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
 def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
     """Backward-Euler viscous correction of (u, v) in place, started from the last two
     steps' corrections ``(du, dv)`` (updated; see ``implicit.solve``), the system in the pair
@@ -264,7 +264,7 @@ def viscous_solve(nf, X, Y, R, M, mu_all, gh, dt, prm, work, off, u, v, du, dv):
                  SOLVE_MAX, du, dv)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
 def run_steps(x, y, u, v, rho, m, rho_acc, prm, flg, rheo, segments, concave, convex, rects,
               cnt, acc, t_stop, t_cut, max_steps, work, lists, win, wbuf, ids, scheme):
     """Advance until the first step that ends at or after ``t_stop`` (probes then read the state

@@ -27,7 +27,7 @@ from .kernel import sigma2d
 from .neighbours import min_image, sorted_cells
 from .pairs import (drop_blocked, keep_pair, largest, obstacle_anchors, pair_list, pair_weights,
                     strided_rows)
-from .scheme import OBSTACLES
+from .scheme import FASTMATH, OBSTACLES
 
 MAX_CANDIDATES = 96  # within 2.3 h: 21 on the flume at dx = 6 mm, 52 at most at t = 5 s
 
@@ -119,7 +119,7 @@ def pair_filter(nf, x, y, h, period, cand, coff, near, anchor, rects, nbr, pf, c
     return largest(count, nf)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
 def neighbourhood_from_list(pool, cand, coff, slot, x, y, u, v, rho, m, h, period, gx, gy,
                             rho0, p0, c2, segments, concave, convex, rects, nbr, pf, count,
                             scheme):

@@ -109,7 +109,11 @@ def test_pairs_from_the_list_are_the_pairs_from_the_cells():
         assert np.all(rows[mine] >= 0)  # no gone image was paired
         i, j = np.argsort(rows[mine]), np.argsort(nbr_c[theirs])
         np.testing.assert_array_equal(rows[mine][i], nbr_c[theirs][j])
-        np.testing.assert_array_equal(pf[mine][i], pf_c[theirs][j])
+        # the step's filter is compiled with contracted multiply-adds (scheme.FASTMATH), the
+        # cell scan called on its own is not: the float32 factors, a few operations each
+        # rounded, agree to a few of float32's ulps (measured: 2)
+        np.testing.assert_allclose(pf[mine][i], pf_c[theirs][j],
+                                   rtol=4 * np.finfo(np.float32).eps)
         near = np.hypot(xm[a] - got[1], ym[a] - got[2]) < 2 * h
         cut += int(near.sum()) - 1 - k
     assert cut > 0  # some pairs were seen through the obstacle, and cut by both
