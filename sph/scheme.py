@@ -35,9 +35,10 @@ NAMES = ("viscous", "stress", "implicit", "variable_mu", "obstacles", "diffusion
 # step loop and what it inlines): reassociation lets the compiler vectorise a pair loop's
 # sums and contraction fuse its multiply-adds, so sums are taken in another order and results
 # move at rounding level (slope20_h5, dx = 6 mm, the default run's t = 5 s state, blocks of
-# 1,000 steps alternated in one process: 0.85 of the step time on 1 thread, 0.94 on 2). No
-# flag that assumes finite values: the step loop tests for NaN and inf; ``arcp`` gained
-# nothing (1.01).
+# 1,000 steps alternated in one process, ``benchmarks/step_ab.py``: 0.855 of the step time on
+# 1 thread, 0.924 on 2). Each particle's sums keep one order whatever the thread count, so
+# the explicit scheme's bits still do not depend on it. No flag that assumes finite values:
+# the step loop tests for NaN and inf; ``arcp`` gained nothing (1.01).
 FASTMATH = {"reassoc", "contract"}
 # the unspecialised path: every term that is a no-op when its parameter is zero is computed
 # anyway (a viscosity law returning a constant, zero obstacles, zero diffusion); a benchmark

@@ -26,9 +26,10 @@ implicit viscosity through "auto"), one run checked against two references nobod
   impact transients (the weakly compressible impact peak is c-bound and is reported, not
   tested, see docs/stability.md). A maximum over the few particles in the window moves by
   tens of percent with their arrangement: at dx = 1 cm the three implicit realizations give
-  1.54, 1.01 and 1.05 kPa (the six explicit ones 0.86-1.61), so their mean is compared:
-  1.20 kPa against interFoam's 1.25 (-4 %); the tolerance is the cross-code one of
-  ``pressure.residual`` (30 %, 1.5 cm of pile on 5 cm).
+  0.90, 1.08 and 1.00 kPa (the six explicit ones 0.86-1.61; 1.54, 1.01 and 1.05 before the
+  kernels' sums were reassociated, ``sph.scheme.FASTMATH``), so their mean is compared:
+  0.99 kPa against interFoam's 1.25 (-20 %; 1.20 before); the tolerance is the cross-code
+  one of ``pressure.residual`` (30 %, 1.5 cm of pile on 5 cm).
 """
 from __future__ import annotations
 
@@ -126,9 +127,10 @@ def test_the_implicit_run_takes_the_acoustic_step(flume_10s):
 def test_implicit_viscosity_keeps_front_depths_and_peak_pressure(against_explicit):
     """The observables issue 5 names: front, depth at X1-X3, peak obstacle pressure.
     Measured (dx = 1 cm, 10 s, the three realizations against the six): front L2 0.63 %,
-    depth RMS 2.8 / 2.2 / 2.8 % and peaks 0.08 / 0.42 / 2.5 % at X1-X3, filtered window peak
-    5.0 % (tolerances 2, 5, 4 and 6 %). Single pairs of the same runs: depth peak at X3
-    0.35-5.3 %."""
+    depth RMS 3.2 / 2.4 / 3.0 % and peaks 0.3 / 1.5 / 0.8 % at X1-X3, filtered window peak
+    5.0 % (tolerances 2, 5, 4 and 6 %; before the reassociated sums: 0.63 %,
+    2.8 / 2.2 / 2.8 %, 0.08 / 0.42 / 2.5 %, 5.0 %). Single pairs of the runs before them:
+    depth peak at X3 0.35-5.3 %."""
     assert_issue_metrics_pass(against_explicit)
 
 
@@ -137,10 +139,11 @@ def test_at_the_default_resolution_too():
     """The same at dx = 6 mm, the resolution of issue 5's 10 s time-to-solution target, against
     the explicit run stored there (753 thousand steps, 752 thousand viscous-bound; this run's
     114 thousand are acoustic-bound). Measured (particles in column order, 2 threads): front
-    L2 0.19 %, depth RMS 1.7 / 2.0 / 1.7 % and peaks 1.0 / 2.1 / 0.5 % at X1-X3, filtered
-    window peak 5.0 % (tolerance 6 %; in the scene's order 0.20 %, 1.9 / 2.0 / 1.6 %,
-    1.1 / 2.1 / 0.5 %, 5.0 %). One realization against one: at this resolution the gated
-    metrics stayed within tolerance in both orders."""
+    L2 0.21 %, depth RMS 2.0 / 2.1 / 1.8 % and peaks 1.3 / 1.0 / 0.25 % at X1-X3, filtered
+    window peak 5.06 % (tolerance 6 %; before the reassociated sums 0.19 %,
+    1.7 / 2.0 / 1.7 %, 1.0 / 2.1 / 0.5 %, 5.0 %, and in the scene's order 0.20 %,
+    1.9 / 2.0 / 1.6 %, 1.1 / 2.1 / 0.5 %, 5.0 %). One realization against one: at this
+    resolution the gated metrics stayed within tolerance in both orders."""
     run = _run_10s({})
     stored = read_json(EXPLICIT_6MM / "run.json")
     assert stored["dx"] == run[0].sph.dx  # the default resolution, as stored
@@ -152,11 +155,12 @@ def test_at_the_default_resolution_too():
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
     "misses the a-priori [scheme] rule on metrics the issue does not name (dx = 1 cm, 10 s, "
-    "three implicit realizations against six explicit ones): front max difference 0.28 m "
-    "(one instant; 2.4 cm once aligned), time of the depth peak at X1 / X2 / X3 0.07 / 0.04 / "
-    "0.09 s (flat peaks), momentum at T_max at X1 / X3 40 / 16 % (the flow has nearly "
-    "stopped), time of the filtered pressure peak 0.07 s (two maxima of similar height); "
-    "integrated momentum and the residual window pressure, which missed it in single pairs, "
-    "are within it on the ensembles"))
+    "three implicit realizations against six explicit ones): front max difference 0.29 m "
+    "(one instant), time of the depth peak at X1 / X2 / X3 0.07 / 0.05 / 0.09 s (flat "
+    "peaks), momentum at T_max at X1 / X3 32 / 8 % (the flow has nearly stopped), time of "
+    "the filtered pressure peak 0.07 s (two maxima of similar height), the residual window "
+    "pressure 19 % (a maximum over a few particles: the explicit realizations alone spread "
+    "0.86-1.61 kPa); integrated momentum, which missed it in single pairs, is within it on "
+    "the ensembles"))
 def test_implicit_viscosity_within_every_scheme_tolerance(against_explicit):
     assert not against_explicit.failed()
