@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import importlib
 import pickle
 import shutil
 import sys
@@ -29,6 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 
@@ -40,7 +42,9 @@ def _copy_package(tree: Path, name: str, into: Path) -> None:
 
 
 def _state(path: Path, t_state: float, threads: int) -> dict:
-    """The solver's pickled state at ``t_state`` (made once with the installed tree)."""
+    """The solver's pickled state at ``t_state`` (made once with the installed tree). Unlike
+    ``compare.bench_sph.measure_state`` (no probes), the solver has the case's probes, so its
+    step loop samples the obstacle window as the default run's does."""
     if not path.is_file():
         from compare import cases
         from compare.sph_adapter import probes_of, scene_of
@@ -79,18 +83,24 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--t-state", type=float, default=5.0)
     ap.add_argument("--state", type=Path, default=Path(tempfile.gettempdir()) / "step_ab.pkl")
     a = ap.parse_args(argv)
-    import importlib
-
-    import numba
     state = _state(a.state, a.t_state, a.threads)
     scratch = Path(tempfile.mkdtemp(prefix="step_ab_"))
+    try:
+        _compare(a, state, scratch)
+    finally:  # the copies and their numba caches
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _compare(a: argparse.Namespace, state: dict, scratch: Path) -> None:
+    """Copy both trees' packages into ``scratch``, then time and print the pairs."""
     _copy_package(a.tree_a, "sph_a", scratch)
     _copy_package(a.tree_b, "sph_b", scratch)
     sys.path.insert(0, str(scratch))
     mods = [importlib.import_module(f"sph_{k}.solver") for k in "ab"]
     numba.set_num_threads(a.threads)
     sa, sb = (_solver(m, state) for m in mods)
-    _block(sa, a.steps // 4), _block(sb, a.steps // 4)  # untimed
+    _block(sa, a.steps // 4)  # untimed
+    _block(sb, a.steps // 4)
     ta, tb = [], []
     for i in range(a.pairs):
         if i % 2:
