@@ -11,7 +11,7 @@ from typing import Any
 
 from ..case import Case, CaseError, loads
 
-FILES = ("dambreak_water", "hydrostatic", "poiseuille_bingham", "film_bingham")
+FILES = ("dambreak_water", "hydrostatic", "poiseuille_bingham", "film_bingham", "current_newtonian")
 FLUME_FAMILY = re.compile(r"^slope(10|20)_h([0-5])$")
 
 

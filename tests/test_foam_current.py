@@ -1,0 +1,38 @@
+"""interFoam's front over a dry no-slip bed against lubrication theory (case
+``current_newtonian``; compare.lubrication), the check tests/test_sph_current.py makes of SPH.
+
+At 1 cm cells the front agrees with the theory. At the 5 mm the flume's VOF reference uses
+it runs ahead: the cells on the bed hold air (alpha 0.7-0.9, as on the flume's bed, see
+docs/front_lag.md), the mud slides on it, and the current at 10 s is a slab about 38 mm deep
+where the theory has 23-53 mm. The strict xfail keeps that measured; it will report when a
+change of the VOF set-up mends it.
+"""
+import pytest
+
+from compare import cases
+from compare.foam_adapter import run_case
+from compare.lubrication import front_error
+from compare.series import read_csv
+from foam_util import needs_foam
+
+pytestmark = [pytest.mark.foam, pytest.mark.slow, needs_foam]
+FRONT_TOL = 0.05  # issue 5's front agreement, as for SPH
+
+
+def _front_error(tmp_path, dx):
+    case = cases.get("current_newtonian", {"foam.dx": dx, "foam.ranks": 2})
+    run_case(case, tmp_path / "foam", progress=False)
+    t, f = read_csv(tmp_path / "foam" / "series.csv").get("front", "bed")
+    worst, at, last = front_error(case, t, f)
+    print(f"interFoam {dx * 1e3:g} mm: front error {worst:.4f} at {at:.2f} s, {last:+.4f} at 10 s")
+    return worst
+
+
+def test_front_on_1cm_cells_is_within_5_percent_of_lubrication(tmp_path):
+    assert _front_error(tmp_path, 0.01) < FRONT_TOL  # measured 2.3 % (+2.2 % at 10 s)
+
+
+@pytest.mark.xfail(strict=True, reason="interFoam at 5 mm: front 11.3 % ahead of lubrication "
+                   "theory (at 5.25 s; +10.1 % at 10 s): air in the bed cells")
+def test_front_on_the_reference_mesh_is_within_5_percent_of_lubrication(tmp_path):
+    assert _front_error(tmp_path, 0.005) < FRONT_TOL
