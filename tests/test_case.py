@@ -260,12 +260,12 @@ def test_overrides_are_validated():
 
 
 # ----------------------------------------------------------------- the named cases
-def test_sixteen_named_cases_load():
+def test_seventeen_named_cases_load():
     names = cases.names()
-    assert len(names) == len(set(names)) == 16
+    assert len(names) == len(set(names)) == 17
     expected = {f"slope{s}_h{h}" for s in (10, 20) for h in range(6)}
     assert expected | {"dambreak_water", "hydrostatic", "poiseuille_bingham",
-                       "film_bingham"} == set(names)
+                       "film_bingham", "current_newtonian"} == set(names)
     for n in names:
         c = cases.get(n)
         assert isinstance(c, Case) and c.name == n and c.data["case"]["description"]

@@ -204,10 +204,10 @@ def test_subprocess_exit_status_and_single_stderr_line(tmp_path):
 
 
 # ----------------------------------------------------------------- compare cases
-def test_cases_lists_all_sixteen_with_descriptions(capsys):
+def test_cases_lists_all_seventeen_with_descriptions(capsys):
     assert main(["cases"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert len(lines) == 16
+    assert len(lines) == 17
     listed = {}
     for line in lines:
         name, _, desc = line.partition(" ")
