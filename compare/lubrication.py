@@ -144,8 +144,29 @@ def depth_error(case, t: np.ndarray, depth: np.ndarray, x: float, t_from: float 
     ``depth.rms`` metric of compare.metrics, with the theory as the reference)."""
     t, depth = np.asarray(t, float), np.asarray(depth, float)
     keep = t >= t_from
+    if not keep.any():
+        raise ValueError(f"lubrication: no depth sample at x = {x} m after t = {t_from} s")
     ref = of_case(case, t[keep])
     h = np.array([np.interp(x, ref.x, hk) for hk in ref.h])
     if h.max() <= 0.0:
         raise ValueError(f"lubrication: the current does not reach x = {x} m")
     return float(np.sqrt(np.mean((depth[keep] - h) ** 2)) / h.max())
+
+
+CASES = ("current_newtonian",)  # the named cases this theory is the reference of
+
+
+def errors(case, series) -> dict[str, float | None]:
+    """A run's errors against the theory (``series``: a compare.series.Series): the front's
+    largest relative error over 1 s onwards, its time and its value at the end; and the
+    depth RMS at each sensor (``depth_rms_X1`` ...; None where the run has no depth sample
+    or the theory's current has not arrived by the run's end)."""
+    worst, at, last = front_error(case, *series.get("front", "bed"))
+    out: dict[str, float | None] = {"front_error_max": worst, "front_error_max_at_s": at,
+                                    "front_error_end": last}
+    for i, x in enumerate(case.sensors.x):
+        try:
+            out[f"depth_rms_X{i + 1}"] = depth_error(case, *series.get("depth", f"X{i + 1}"), x)
+        except ValueError:
+            out[f"depth_rms_X{i + 1}"] = None
+    return out

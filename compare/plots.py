@@ -18,6 +18,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from . import filters as F  # noqa: E402
 from .case import Case  # noqa: E402
 from .experiments import load_table  # noqa: E402
+from .lubrication import CASES as LUBRICATION_CASES  # noqa: E402
+from .lubrication import of_case as lubrication_current  # noqa: E402
 from .metrics import first_contact  # noqa: E402
 from .series import Series  # noqa: E402
 
@@ -72,6 +74,10 @@ def front(runs: Runs, case: Case) -> Figure:
         d = load_table("martin_moyce_1952_front.csv")
         ax.plot(d[:, 0] / math.sqrt(2 * g / a), d[:, 1] * a, "ko", ms=4, mfc="none",
                 label="Martin & Moyce (1952)")
+    ends = [float(s.get("front", "bed")[0].max(initial=0.0)) for s in runs.values()]
+    if case.name in LUBRICATION_CASES and max(ends, default=0.0) > 0.0:
+        t = np.linspace(0.0, max(ends), 101)
+        ax.plot(t, lubrication_current(case, t).front, "k:", lw=1.4, label="lubrication theory")
     for i, xs in enumerate(case.sensors.x):
         ax.axhline(xs, color="0.6", lw=0.8, ls=":")
         ax.text(ax.get_xlim()[0], xs, f" X{i + 1}", va="bottom", fontsize=8, color="0.4")

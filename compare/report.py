@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from . import design
+from . import lubrication
 from . import snapshots
 from . import outdir, plots
 from .case import Case, loads
@@ -74,7 +75,7 @@ def render(case_dir: Path, sph_h0: Series | None = None, foam_h0: Series | None 
         "codes": {c: _run_summary(r) for c, r in runs.items()},
         "comparison": comp.as_dict() if comp else None,
         "verdict": _overall(comp, why_not), "h0": h0_notes,
-        "experiment": _experiment(runs, case)}
+        "experiment": _experiment(runs, case), "theory": _theory(runs, case)}
     with outdir.writing(case_dir / "report") as tmp:
         figs = _figures(runs, case, tmp)
         write_json(tmp / "metrics.json", doc)
@@ -113,6 +114,20 @@ def _experiment(runs: dict[str, Run], case: Case) -> dict[str, Any] | None:
     for c, r in runs.items():
         try:
             out[c] = martin_moyce_errors(r.series, r.case)
+        except ValueError as e:
+            out[c] = {"error": str(e)}
+    return out
+
+
+def _theory(runs: dict[str, Run], case: Case) -> dict[str, Any] | None:
+    """Each code's errors against the lubrication current, for the cases it is the
+    reference of (compare.lubrication)."""
+    if case.name not in lubrication.CASES:
+        return None
+    out = {}
+    for c, r in runs.items():
+        try:
+            out[c] = lubrication.errors(r.case, r.series)
         except ValueError as e:
             out[c] = {"error": str(e)}
     return out
@@ -206,6 +221,20 @@ def _sections(runs: dict[str, Run], case: Case, comp: Comparison | None,
                                               "offset dT", "height RMS (tau<=2)"], rows,
                     "Criteria (issue 2): front within 5 % RMS after one offset dT <= 0.3; "
                     "height within 3 % RMS with no shift."))
+    if doc.get("theory"):
+        keys = ["front_error_max", "front_error_max_at_s", "front_error_end",
+                *(f"depth_rms_X{i + 1}" for i in range(len(case.sensors.x)))]
+        rows = [[NAMES[c], *(_fmt(e.get(k)) for k in keys), e.get("error", "")]
+                for c, e in doc["theory"].items()]
+        out.append(("Lubrication theory (Huppert 1982)", ["code", "front error, max over t >= 1 s",
+                                                          "at (s)", "front error at the end",
+                                                          *(f"depth RMS X{i + 1}" for i in
+                                                            range(len(case.sensors.x))),
+                                                          "note"], rows,
+                    "The reference is the thin-film equation solved from the release "
+                    "(compare.lubrication). Front error: x_run / x_theory - 1; depth RMS over "
+                    "the theory's peak at the sensor. tests/test_sph_current.py and "
+                    "tests/test_foam_current.py hold the codes to 5 % on the front."))
     return out
 
 

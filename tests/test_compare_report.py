@@ -101,6 +101,27 @@ def test_dambreak_report_has_the_experiment(tmp_path):
     assert "Martin & Moyce" in (root / "report" / "report.md").read_text()
 
 
+def test_current_report_has_the_lubrication_theory(tmp_path):
+    from compare import cases
+    from compare.lubrication import of_case
+    from compare.series import Series
+    case = cases.get("current_newtonian")
+    t = np.arange(0.0, 4.0, 0.05)
+    ref = of_case(case, t)
+    rows = [(ti, "front", "bed", 1.03 * f) for ti, f in zip(t, ref.front)]
+    for i, xs in enumerate(case.sensors.x):  # the theory's own depth: no error
+        rows += [(ti, "depth", f"X{i + 1}", float(np.interp(xs, ref.x, h)))
+                 for ti, h in zip(t, ref.h)]
+    root = tmp_path / "current_newtonian"
+    write_run(root / "sph", "sph", Series.from_rows(rows), case_name="current_newtonian")
+    doc = render(root)
+    e = doc["theory"]["sph"]
+    assert e["front_error_max"] == pytest.approx(0.03) and e["front_error_end"] == pytest.approx(0.03)
+    assert e["depth_rms_X1"] < 1e-8 and e["depth_rms_X2"] < 1e-8  # series.csv rounding
+    assert e["depth_rms_X3"] is None  # the theory's current reaches X3 at 4.5 s
+    assert "Lubrication theory" in (root / "report" / "report.md").read_text()
+
+
 def test_design_summary_uses_the_reference_flows_beside_the_run(tmp_path, monkeypatch):
     import math
 

@@ -11,7 +11,7 @@ import pytest
 
 from compare import cases
 from compare.foam_adapter import run_case
-from compare.lubrication import front_error
+from compare.lubrication import errors as theory_errors
 from compare.series import read_csv
 from foam_util import needs_foam
 
@@ -22,10 +22,9 @@ FRONT_TOL = 0.05  # issue 5's front agreement, as for SPH
 def _front_error(tmp_path, dx):
     case = cases.get("current_newtonian", {"foam.dx": dx, "foam.ranks": 2})
     run_case(case, tmp_path / "foam", progress=False)
-    t, f = read_csv(tmp_path / "foam" / "series.csv").get("front", "bed")
-    worst, at, last = front_error(case, t, f)
-    print(f"interFoam {dx * 1e3:g} mm: front error {worst:.4f} at {at:.2f} s, {last:+.4f} at 10 s")
-    return worst
+    e = theory_errors(case, read_csv(tmp_path / "foam" / "series.csv"))
+    print(f"interFoam {dx * 1e3:g} mm: {e}")
+    return e["front_error_max"]
 
 
 def test_front_on_1cm_cells_is_within_5_percent_of_lubrication(tmp_path):

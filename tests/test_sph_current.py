@@ -13,11 +13,11 @@ Depth at the sensors (0.3, 0.9, 1.2 m; RMS over the theory's peak there, the flu
 ``depth.rms``): 0.7 / 6.2 / 12.1 % at 1 cm, 0.6 / 4.5 / 8.2 % at 6 mm. Most of X3's is the
 front's lead (the current arrives 0.2 s early there).
 """
-import numpy as np
 import pytest
 
 from compare import cases
-from compare.lubrication import depth_error, front_error
+from compare.lubrication import errors as theory_errors
+from compare.series import Series
 from sph_util import run_named
 
 pytestmark = pytest.mark.slow
@@ -29,14 +29,9 @@ def _errors(overrides):
     """(front_error's triple, depth_error at each sensor) of one SPH run."""
     _, res = run_named("current_newtonian", overrides)
     case = cases.get("current_newtonian", overrides)
-
-    def series(quantity, probe):
-        rows = np.array([(r[0], r[3]) for r in res.rows if r[1] == quantity and r[2] == probe])
-        return rows[:, 0], rows[:, 1]
-
-    front = front_error(case, *series("front", "bed"))
-    depth = [depth_error(case, *series("depth", f"X{i + 1}"), x)
-             for i, x in enumerate(case.sensors.x)]
+    e = theory_errors(case, Series.from_rows(res.rows))
+    front = e["front_error_max"], e["front_error_max_at_s"], e["front_error_end"]
+    depth = [e[f"depth_rms_X{i + 1}"] for i in range(len(case.sensors.x))]
     print(f"SPH {overrides}: front error {front[0]:.4f} at {front[1]:.2f} s, {front[2]:+.4f} "
           f"at the end; depth RMS {', '.join(f'{d:.4f}' for d in depth)}")
     return front, depth
