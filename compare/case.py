@@ -19,15 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .case_checks import validate
+from .case_error import CaseError, one_line, show_value
+
 REQUIRED = object()  # marker: the key has no default
-
-
-class CaseError(ValueError):
-    """A case description that cannot be run (message is one line)."""
-
-    def __init__(self, message: object = "") -> None:
-        # user text (a quoted TOML key, a path) may hold newlines: keep the message one line
-        super().__init__(_one_line(str(message)))
 
 
 # section -> key -> (type, default, help). Types: float, int, bool, str, "floats" (list of float).
@@ -108,7 +103,6 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
     },
 }
 PHYSICAL_SECTIONS = ("flume", "reservoir", "obstacle", "sensors", "fluid", "run")
-RHEOLOGIES = ("newtonian", "bingham", "herschel_bulkley")
 
 
 class Section:
@@ -192,7 +186,7 @@ def loads(text: str, overrides: dict[str, Any] | None = None, source: str = "<ca
     try:
         data = tomllib.loads(text)
     except ValueError as e:  # TOMLDecodeError, or an integer beyond Python's digit limit
-        raise CaseError(f"{source}: malformed TOML: {_one_line(str(e))}") from None
+        raise CaseError(f"{source}: malformed TOML: {one_line(str(e))}") from None
     except RecursionError:
         raise CaseError(f"{source}: malformed TOML: arrays or tables nested too deeply") from None
     return from_dict(_apply_overrides(data, overrides or {}))
@@ -222,7 +216,7 @@ def from_dict(data: dict[str, Any]) -> Case:
             else:
                 vals[key] = copy.copy(default)
         out[section] = vals
-    _validate(out)
+    validate(out)
     return Case(out)
 
 
@@ -257,11 +251,11 @@ def _apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[st
 def _coerce(name: str, value: Any, typ: Any) -> Any:
     if typ is bool:
         if not isinstance(value, bool):
-            raise CaseError(f"{name} must be true or false, got {_show(value)}")
+            raise CaseError(f"{name} must be true or false, got {show_value(value)}")
         return value
     if typ is str:
         if not isinstance(value, str):
-            raise CaseError(f"{name} must be a string, got {_show(value)}")
+            raise CaseError(f"{name} must be a string, got {show_value(value)}")
         if len(value) > 200:
             raise CaseError(f"{name} is longer than 200 characters")
         try:
@@ -271,15 +265,15 @@ def _coerce(name: str, value: Any, typ: Any) -> Any:
         return value
     if typ is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise CaseError(f"{name} must be an integer, got {_show(value)}")
+            raise CaseError(f"{name} must be an integer, got {show_value(value)}")
         if abs(value) > 10**9:
-            raise CaseError(f"{name} = {_show(value)} is out of range")
+            raise CaseError(f"{name} = {show_value(value)} is out of range")
         return value
     if typ is float:
         return _number(name, value)
     if typ == "floats":
         if not isinstance(value, list):
-            raise CaseError(f"{name} must be a list of numbers, got {_show(value)}")
+            raise CaseError(f"{name} must be a list of numbers, got {show_value(value)}")
         if len(value) > 100:
             raise CaseError(f"{name} has more than 100 entries")
         return [_number(f"{name}[{i}]", v) for i, v in enumerate(value)]
@@ -288,137 +282,13 @@ def _coerce(name: str, value: Any, typ: Any) -> Any:
 
 def _number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise CaseError(f"{name} must be a number, got {_show(value)}")
+        raise CaseError(f"{name} must be a number, got {show_value(value)}")
     if isinstance(value, int) and abs(value) > 10**12:  # before float(): no OverflowError
-        raise CaseError(f"{name} must be a finite number of sensible size, got {_show(value)}")
+        raise CaseError(f"{name} must be a finite number of sensible size, got {show_value(value)}")
     v = float(value)
     if not math.isfinite(v) or abs(v) > 1e12:
-        raise CaseError(f"{name} must be a finite number of sensible size, got {_show(value)}")
+        raise CaseError(f"{name} must be a finite number of sensible size, got {show_value(value)}")
     return v
-
-
-# the [sph] keys that name a method: their allowed values
-SPH_CHOICES: dict[str, tuple[str, ...]] = {
-    "viscous_scheme": ("auto", "explicit", "implicit"),
-    "ghost_velocity": ("split", "no_slip"),
-    "viscous_operator": ("stress", "laplacian"),
-}
-
-
-def _validate(d: dict[str, dict[str, Any]]) -> None:
-    fl, res, ob, se, fu, run, sph, foam = (d[s] for s in (
-        "flume", "reservoir", "obstacle", "sensors", "fluid", "run", "sph", "foam"))
-
-    def positive(sec: str, key: str) -> None:
-        if not d[sec][key] > 0:
-            raise CaseError(f"{sec}.{key} must be positive, got {d[sec][key]}")
-
-    for sec, key in [("flume", "length"), ("flume", "height"), ("flume", "gravity"),
-                     ("reservoir", "length"), ("reservoir", "depth"), ("fluid", "density"),
-                     ("run", "t_end"), ("run", "output_interval"), ("run", "pressure_interval"),
-                     ("sph", "dx"), ("sph", "h_factor"), ("sph", "sound_speed"), ("sph", "cfl"),
-                     ("sph", "force_factor"), ("sph", "viscous_factor"), ("sensors", "band_width"),
-                     ("obstacle", "window_width"), ("obstacle", "reference_height"),
-                     ("foam", "dx"), ("foam", "max_co"), ("foam", "max_alpha_co"),
-                     ("foam", "air_density"), ("foam", "air_viscosity"),
-                     ("foam", "write_interval"), ("foam", "max_delta_t")]:
-        positive(sec, key)
-    for sec, key in [("obstacle", "height"), ("obstacle", "x"), ("sph", "alpha"),
-                     ("sph", "density_diffusion"),
-                     ("foam", "surface_tension"),
-                     ("sph", "eta_factor"), ("run", "snapshot_interval"),
-                     ("sph", "smoothing_interval"), ("sph", "threads")]:
-        if d[sec][key] < 0:
-            raise CaseError(f"{sec}.{key} must not be negative, got {d[sec][key]}")
-    if not 0 <= d["sph"]["neighbour_skin"] <= 1:
-        raise CaseError(f"sph.neighbour_skin must be in [0, 1] (units of h), got "
-                        f"{d['sph']['neighbour_skin']}")
-    if fl["slope_percent"] < 0 or fl["slope_percent"] > 100:
-        raise CaseError(f"flume.slope_percent must be in [0, 100], got {fl['slope_percent']}")
-    if fl["body_force"] and len(fl["body_force"]) != 2:
-        raise CaseError("flume.body_force must be [fx, fy]")
-    if res["length"] > fl["length"]:
-        raise CaseError(f"reservoir.length {res['length']} m is longer than the flume "
-                        f"({fl['length']} m)")
-    if res["depth"] > fl["height"]:
-        raise CaseError(f"reservoir.depth {res['depth']} m exceeds the flume height "
-                        f"({fl['height']} m)")
-    if run["pressure_interval"] < 1e-4 - 1e-12:
-        raise CaseError(f"run.pressure_interval must be at least 1e-4 s, got "
-                        f"{run['pressure_interval']}")
-    if run["t_end"] > 1e5:
-        raise CaseError(f"run.t_end = {run['t_end']} s is unreasonably long")
-    _validate_fluid(fu)
-    if ob["enabled"] and ob["height"] > 0:
-        positive("obstacle", "thickness")
-        if ob["x"] + ob["thickness"] > fl["length"]:
-            raise CaseError(f"obstacle [{ob['x']}, {ob['x'] + ob['thickness']}] m lies outside "
-                            f"the flume (length {fl['length']} m)")
-        if ob["x"] - ob["window_width"] < res["length"]:
-            raise CaseError(f"obstacle at x = {ob['x']} m (window from "
-                            f"{ob['x'] - ob['window_width']:.4g} m) sits on the reservoir "
-                            f"(0 to {res['length']} m)")
-        if ob["height"] >= fl["height"]:
-            raise CaseError(f"obstacle.height {ob['height']} m reaches the flume top")
-        if sph["dx"] > ob["height"]:
-            raise CaseError(f"sph.dx = {sph['dx']} m is larger than the obstacle height "
-                            f"({ob['height']} m): the obstacle would not be resolved")
-    elif ob["enabled"] and not (0 <= ob["x"] <= fl["length"]):
-        raise CaseError(f"obstacle.x = {ob['x']} m (reference window) lies outside the flume")
-    for i, x in enumerate(se["x"]):
-        if not (0 <= x <= fl["length"]):
-            raise CaseError(f"sensors.x[{i}] = {x} m lies outside the flume")
-    if sph["dx"] > min(res["length"], res["depth"]) / 2:
-        raise CaseError(f"sph.dx = {sph['dx']} m is too coarse for the reservoir "
-                        f"({res['length']} x {res['depth']} m): need at least 2 particles a side")
-    n_est = (res["length"] / sph["dx"]) * (res["depth"] / sph["dx"])
-    if n_est > 5e6:
-        raise CaseError(f"sph.dx = {sph['dx']} m would need {n_est:.3g} particles (limit 5e6)")
-    for key, allowed in SPH_CHOICES.items():
-        if sph[key] not in allowed:
-            names = ", ".join(allowed[:-1]) + " or " + allowed[-1]
-            raise CaseError(f"sph.{key} must be {names}, got {sph[key]!r}")
-    if sph["viscous_scheme"] == "implicit" and sph["viscous_operator"] != "laplacian":
-        raise CaseError("sph.viscous_scheme = implicit needs sph.viscous_operator = laplacian")
-    if foam["ranks"] < 1:
-        raise CaseError(f"foam.ranks must be at least 1, got {foam['ranks']}")
-    if fl["periodic"] and fl["outflow"]:
-        raise CaseError("flume.periodic and flume.outflow exclude each other")
-
-
-def _validate_fluid(fu: dict[str, Any]) -> None:
-    rh = fu["rheology"]
-    if rh not in RHEOLOGIES:
-        raise CaseError(f"unknown fluid.rheology {rh!r} (known: {', '.join(RHEOLOGIES)})")
-    for key in ("viscosity", "yield_stress", "consistency", "viscosity_max"):
-        if fu[key] < 0:
-            raise CaseError(f"fluid.{key} must not be negative, got {fu[key]}")
-    if rh == "newtonian":
-        return
-    if fu["consistency"] <= 0:
-        raise CaseError(f"fluid.consistency must be positive for {rh}")
-    if fu["viscosity_max"] <= 0:
-        raise CaseError(f"fluid.viscosity_max must be positive for {rh} (the cap of mu)")
-    if rh == "bingham" and fu["index"] != 1.0:
-        raise CaseError(f"fluid.index must be 1 for bingham, got {fu['index']} "
-                        "(use herschel_bulkley)")
-    if not (0.05 <= fu["index"] <= 3.0):
-        raise CaseError(f"fluid.index must be in [0.05, 3], got {fu['index']}")
-
-
-def _one_line(msg: str) -> str:
-    return " ".join(msg.split())
-
-
-def _show(value: Any, limit: int = 60) -> str:
-    """A short repr for messages; never fails (an int beyond the digit limit has no str)."""
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
-        return f"an integer of about {value.bit_length() * 0.30103:.0f} digits"
-    try:
-        text = repr(value)
-    except Exception:  # noqa: BLE001 - whatever a hostile value does, the message stays
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 # --------------------------------------------------------------------------- writing
