@@ -29,6 +29,7 @@ import numpy as np
 from foamlib import FoamFile
 
 from foam_cases import FlumeParams, ParamError, read_meta, write_case
+from foam_cases.bed_air import bed_air
 from foam_cases.reader import final_alpha, read_probes, read_rows, read_volume
 from foam_cases.runner import FoamError, FoamNotFound, openfoam_version, run
 
@@ -154,7 +155,7 @@ def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = Fal
         "solver": "interFoam", "decomposition": "simple" if p.ranks > 1 else None,
         "parameters": p.as_dict(), "mapping": _mapping(case, p),
         "grid": meta["grid"], "mud_volume": _volume_check(case_dir, rows),
-        "case_toml": case.to_toml(),
+        "bed_air": bed_air(alpha), "case_toml": case.to_toml(),
     }
     write_json(out_dir / "run.json", doc)
     return doc

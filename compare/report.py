@@ -25,6 +25,7 @@ from .metrics import FILTER_WINDOW, Comparison, compare, load_tolerances
 from .series import Series, atomic_write_text, read_csv, read_json, write_json
 
 CODES = ("sph", "foam")
+BED_AIR_WARN = 0.25  # share of the mud's columns: at 1 cm the slow current had 20 % (front +2 %)
 NAMES = {"sph": "SPH", "foam": "VOF (interFoam)"}
 
 
@@ -191,7 +192,7 @@ def _sections(runs: dict[str, Run], case: Case, comp: Comparison | None,
     out.append(("Verdict", [], [], doc["verdict"] + ". " + (
         "Only metrics both codes resolve are gated; rise times are reported, never gated "
         "(interFoam's time step at 5 mm exceeds the SPH acoustic rise, and an incompressible "
-        "solver has no acoustic rise)." if comp else "")))
+        "solver has no acoustic rise)." if comp else "") + _bed_air_warning(runs)))
     out.append(("Case", ["section", "values"],
                 [[sec, ", ".join(f"{k} = {_fmt(v)}" for k, v in case.data[sec].items())]
                  for sec in ("flume", "reservoir", "obstacle", "sensors", "fluid", "run")], ""))
@@ -258,6 +259,18 @@ def _mapping(runs: dict[str, Run], case: Case) -> list[list[str]]:
     return rows
 
 
+def _bed_air_warning(runs: dict[str, Run]) -> str:
+    """A sentence when the VOF run's bed cells under the mud hold air (foam_cases.bed_air):
+    its mud then slides on it, and its front runs ahead of a no-slip one."""
+    air = runs["foam"].meta.get("bed_air") if "foam" in runs else None
+    if not air or not air.get("share_with_air") or air["share_with_air"] < BED_AIR_WARN:
+        return ""
+    return (f" VOF: the bed cell holds air under {100 * air['share_with_air']:.0f} % of the "
+            f"mud's columns (mean alpha {air['mean_bed_alpha']:.2f}, {air['air_mm']:.2f} mm of "
+            "air): its mud slides on it, so its front runs ahead of a no-slip bed's "
+            "(docs/front_lag.md).")
+
+
 def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
     labels = [("dx", "resolution (m)"), ("t_end", "simulated time (s)"),
               ("wall_time_s", "wall time (s)"), ("steps", "time steps"),
@@ -265,6 +278,7 @@ def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
               ("ranks", "MPI ranks"), ("threads", "threads"),
               ("binding_limit", "binding time-step limit"),
               ("particle_steps_per_s", "particle-steps per second"),
+              ("bed_air", "air in the bed cells under the mud (final field)"),
               ("openfoam_version", "OpenFOAM"), ("versions", "Python packages"),
               ("from_baseline", "taken from baseline")]
     rows = []
@@ -272,7 +286,7 @@ def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
         vals = [runs[c].meta.get(key_) for c in runs]
         if any(v is not None for v in vals):
             rows.append([label, *(_fmt(v if not isinstance(v, dict) else ", ".join(
-                f"{a} {b}" for a, b in v.items())) for v in vals)])
+                f"{a} {_fmt(b)}" for a, b in v.items())) for v in vals)])
     return rows
 
 

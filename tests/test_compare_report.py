@@ -122,6 +122,20 @@ def test_current_report_has_the_lubrication_theory(tmp_path):
     assert "Lubrication theory" in (root / "report" / "report.md").read_text()
 
 
+def test_report_says_when_the_vof_bed_holds_air(tmp_path):
+    root = tmp_path / "runs" / "slope20_h5"
+    write_run(root / "sph", "sph", flume_series(t_end=0.6))
+    air = {"columns": 300, "mean_bed_alpha": 0.78, "share_with_air": 0.9, "air_mm": 1.09}
+    write_run(root / "foam", "foam", flume_series(t_end=0.6), bed_air=air)
+    render(root)
+    text = (root / "report" / "report.md").read_text()
+    assert "holds air under 90 % of the mud's columns (mean alpha 0.78, 1.09 mm" in text
+    write_run(root / "foam", "foam", flume_series(t_end=0.6),
+              bed_air={**air, "share_with_air": 0.1})
+    render(root)
+    assert "holds air under" not in (root / "report" / "report.md").read_text()
+
+
 def test_design_summary_uses_the_reference_flows_beside_the_run(tmp_path, monkeypatch):
     import math
 
