@@ -9,6 +9,10 @@
   pressure and force, relative.
 - VOF meshes given with ``--vof-run`` (``compare/foam_convergence.py`` runs), cut to the same
   ``t_end`` and compared with the same reference.
+- ``current_newtonian``: both codes against physics neither wrote, the lubrication current
+  (:func:`compare.lubrication.errors`: the front's largest relative error over 1-10 s and at
+  10 s, depth RMS at X1-X3), SPH at 3-4 spacings and interFoam at 3 meshes (run here, on as
+  many ranks as the plan's largest thread count; a failed row if OpenFOAM is missing).
 
 Cost is the run's wall time (``run.json``: the step and probe loop, kernels from a warm
 cache) over its simulated time: wall seconds per simulated second.
@@ -20,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from . import baseline, cases
+from . import baseline, cases, lubrication
 from .experiments import martin_moyce_errors
 from .metrics import compare, load_tolerances
 from .series import Series, read_csv, read_json
@@ -28,6 +32,10 @@ from .series import Series, read_csv, read_json
 MM_DIVISIONS = {True: (25, 30, 35), False: (25, 30, 35, 45)}  # dx = a / n, quick / full
 # (coarser, a/16 and a/20, sph.health stops the run: mechanical energy > 1 % above its minimum)
 SLOPE_DX = {True: (0.01, 0.009, 0.008), False: (0.01, 0.008, 0.006)}  # m (<= the 1 cm obstacle)
+CURRENT_DX = {True: (0.01, 0.008, 0.006), False: (0.01, 0.008, 0.006, 0.004)}  # m
+CURRENT_VOF_DX = (0.01, 0.007, 0.005)  # m; 5 mm is the flume reference's mesh
+CURRENT_ERRORS = ("front_error_max", "front_error_end", "depth_rms_X1", "depth_rms_X2",
+                  "depth_rms_X3")
 SLOPE_METRICS = {  # label -> metric name in compare.metrics (the relative diff is taken)
     "front_l2": "front.rel_l2",
     "depth_rms_X1": "depth.rms@X1",
@@ -116,6 +124,8 @@ def _sph_runs(plan: Any, work: Path, case: str, label: str,
             e = martin_moyce_errors(series, cases.get(case, over))
             row["errors"] = {k: e[k] for k in ("front_rms_raw", "front_rms_shifted",
                                                "height_rms")}
+        elif case in lubrication.CASES:
+            row["errors"] = _theory_errors(cases.get(case, over), series)
         else:
             row["errors"] = errors_against_vof(series, case, res["t_end"])
         say(plan, f"error {case} dx={res['dx']:.5f}: {res['wall_time_s']:.1f} s wall, "
@@ -148,6 +158,35 @@ def vof_rows(runs: tuple[Path, ...], t_end: float, reruns: list[dict[str, Any]],
     return rows
 
 
+def _theory_errors(case: Any, series: Series) -> dict[str, float | None]:
+    e = lubrication.errors(case, series)
+    return {k: e.get(k) for k in CURRENT_ERRORS}
+
+
+def vof_current_rows(plan: Any, work: Path, name: str = "current_newtonian"
+                     ) -> list[dict[str, Any]]:
+    """interFoam on the slow current at ``CURRENT_VOF_DX``, each against the lubrication
+    theory; a run that cannot start or fails (no OpenFOAM) gives a failed row."""
+    from .bench import say
+    from .foam_adapter import run_case
+    rows = []
+    for dx in CURRENT_VOF_DX:
+        case = cases.get(name, {"foam.dx": dx, "foam.ranks": max(plan.threads)})
+        out = work / f"current_vof_{dx:.4f}"
+        try:
+            run_case(case, out, progress=False)
+        except Exception as e:  # noqa: BLE001 - a missing OpenFOAM or a failed run: say so
+            say(plan, f"error {name} VOF dx={dx:g} FAILED: {e}")
+            rows.append({"code": "vof", "case": name, "dx": dx, "ok": False,
+                         "error": f"{type(e).__name__}: {e}"})
+            continue
+        row = _vof_row(name, _meta(out / "run.json"),
+                       _theory_errors(case, read_csv(out / "series.csv")), str(out))
+        say(plan, f"error {name} VOF dx={dx:g}: {row['wall_time_s']:.1f} s, {row['errors']}")
+        rows.append(row)
+    return rows
+
+
 def bench_error(plan: Any, work: Path, reruns: list[dict[str, Any]]
                 ) -> dict[str, list[dict[str, Any]]]:
     """All run-time-against-error rows of the plan; ``reruns`` as ``vof_rank_runs`` gives
@@ -160,6 +199,9 @@ def bench_error(plan: Any, work: Path, reruns: list[dict[str, Any]]
     out = {"dambreak_water": _sph_runs(plan, work, "dambreak_water", "mm", mm),
            "slope20_h5": _sph_runs(plan, work, "slope20_h5", "slope", slope)}
     out["slope20_h5"] += vof_rows(tuple(plan.vof_runs), plan.error_t_end, reruns)
+    current = [{"sph.dx": dx} for dx in CURRENT_DX[bool(plan.quick)]]
+    out["current_newtonian"] = (_sph_runs(plan, work, "current_newtonian", "current", current)
+                                + vof_current_rows(plan, work))
     return out
 
 

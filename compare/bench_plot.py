@@ -15,9 +15,11 @@ from .bench_error import finite  # noqa: E402
 SHOWN = {  # case -> error keys drawn (the table has them all)
     "dambreak_water": ("front_rms_shifted", "front_rms_raw", "height_rms"),
     "slope20_h5": ("front_l2", "depth_rms_X1", "pressure_peak_5ms", "force_peak_5ms"),
+    "current_newtonian": ("front_error_max", "depth_rms_X2", "depth_rms_X3"),
 }
 TITLES = {"dambreak_water": "dambreak_water vs Martin & Moyce (1952)",
-          "slope20_h5": "slope20_h5 vs VOF reference (5 mm)"}
+          "slope20_h5": "slope20_h5 vs VOF reference (5 mm)",
+          "current_newtonian": "current_newtonian vs lubrication theory"}
 
 
 def plot_error(res: dict[str, list[dict[str, Any]]], path: Path) -> None:
