@@ -30,6 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .case import Case
+from .series import Series
+
 
 @dataclass
 class Current:
@@ -111,7 +114,7 @@ def _front(x: np.ndarray, h: np.ndarray, cell: float, threshold: float) -> float
     return float(x[wet[-1]] + cell / 2) if len(wet) else 0.0
 
 
-def of_case(case, times: np.ndarray, cell: float = 2e-3) -> Current:
+def of_case(case: Case, times: np.ndarray, cell: float = 2e-3) -> Current:
     """The lubrication current of a case's release (its reservoir, slope, gravity and
     Newtonian viscosity), with room to 1.5 flume lengths."""
     if case.fluid.rheology != "newtonian":
@@ -122,32 +125,45 @@ def of_case(case, times: np.ndarray, cell: float = 2e-3) -> Current:
                    1.5 * case.flume.length, cell)
 
 
-def front_error(case, t: np.ndarray, front: np.ndarray, t_from: float = 1.0
-                ) -> tuple[float, float, float]:
+def _reference(case: Case, t: np.ndarray, ref: Current | None) -> Current:
+    """``ref`` if it was sampled at every time of ``t``, else the case's current at ``t``."""
+    if ref is not None and np.isin(t, ref.times).all():
+        return ref
+    return of_case(case, t)
+
+
+def _rows_at(ref: Current, t: np.ndarray) -> np.ndarray:
+    return np.searchsorted(ref.times, t)
+
+
+def front_error(case: Case, t: np.ndarray, front: np.ndarray, t_from: float = 1.0,
+                ref: Current | None = None) -> tuple[float, float, float]:
     """Relative front error of a run against the lubrication current of its case, over the
     run's samples from ``t_from`` on (the release must first have become a thin film):
-    (largest |x_run / x_lub - 1|, its time, the error at the last sample)."""
+    (largest |x_run / x_lub - 1|, its time, the error at the last sample). ``ref``: the
+    case's current already sampled at those times (else it is solved here)."""
     t, front = np.asarray(t, float), np.asarray(front, float)
     keep = t >= t_from
     if not keep.any():
         raise ValueError(f"lubrication: no front sample after t = {t_from} s")
-    ref = of_case(case, t[keep]).front
-    rel = front[keep] / ref - 1.0
+    ref = _reference(case, t[keep], ref)
+    rel = front[keep] / ref.front[_rows_at(ref, t[keep])] - 1.0
     k = int(np.argmax(np.abs(rel)))
     return float(abs(rel[k])), float(t[keep][k]), float(rel[-1])
 
 
-def depth_error(case, t: np.ndarray, depth: np.ndarray, x: float, t_from: float = 1.0
-                ) -> float:
+def depth_error(case: Case, t: np.ndarray, depth: np.ndarray, x: float, t_from: float = 1.0,
+                ref: Current | None = None) -> float:
     """RMS difference of a run's depth at ``x`` from the lubrication depth there over the
     run's samples from ``t_from`` on, divided by the theory's peak there (the flume's
-    ``depth.rms`` metric of compare.metrics, with the theory as the reference)."""
+    ``depth.rms`` metric of compare.metrics, with the theory as the reference); ``ref`` as
+    in ``front_error``."""
     t, depth = np.asarray(t, float), np.asarray(depth, float)
     keep = t >= t_from
     if not keep.any():
         raise ValueError(f"lubrication: no depth sample at x = {x} m after t = {t_from} s")
-    ref = of_case(case, t[keep])
-    h = np.array([np.interp(x, ref.x, hk) for hk in ref.h])
+    ref = _reference(case, t[keep], ref)
+    h = np.array([np.interp(x, ref.x, ref.h[k]) for k in _rows_at(ref, t[keep])])
     if h.max() <= 0.0:
         raise ValueError(f"lubrication: the current does not reach x = {x} m")
     return float(np.sqrt(np.mean((depth[keep] - h) ** 2)) / h.max())
@@ -156,17 +172,23 @@ def depth_error(case, t: np.ndarray, depth: np.ndarray, x: float, t_from: float 
 CASES = ("current_newtonian",)  # the named cases this theory is the reference of
 
 
-def errors(case, series) -> dict[str, float | None]:
-    """A run's errors against the theory (``series``: a compare.series.Series): the front's
-    largest relative error over 1 s onwards, its time and its value at the end; and the
-    depth RMS at each sensor (``depth_rms_X1`` ...; None where the run has no depth sample
-    or the theory's current has not arrived by the run's end)."""
-    worst, at, last = front_error(case, *series.get("front", "bed"))
+def errors(case: Case, series: Series, t_from: float = 1.0) -> dict[str, float | None]:
+    """A run's errors against the theory: the front's largest relative error from ``t_from``
+    on, its time and its value at the end; and the depth RMS at each sensor
+    (``depth_rms_X1`` ...; None where the run has no depth sample or the theory's current
+    has not arrived by the run's end). The theory is solved once, at all the samples' times.
+    """
+    tf, xf = series.get("front", "bed")
+    depths = [series.get("depth", f"X{i + 1}") for i in range(len(case.sensors.x))]
+    t_all = np.unique(np.concatenate([tf, *(d[0] for d in depths)]))
+    t_all = t_all[t_all >= t_from]
+    ref = of_case(case, t_all) if len(t_all) else None
+    worst, at, last = front_error(case, tf, xf, t_from, ref)
     out: dict[str, float | None] = {"front_error_max": worst, "front_error_max_at_s": at,
                                     "front_error_end": last}
-    for i, x in enumerate(case.sensors.x):
+    for i, (x, (t, d)) in enumerate(zip(case.sensors.x, depths)):
         try:
-            out[f"depth_rms_X{i + 1}"] = depth_error(case, *series.get("depth", f"X{i + 1}"), x)
+            out[f"depth_rms_X{i + 1}"] = depth_error(case, t, d, x, t_from, ref)
         except ValueError:
             out[f"depth_rms_X{i + 1}"] = None
     return out

@@ -223,20 +223,25 @@ def _sections(runs: dict[str, Run], case: Case, comp: Comparison | None,
                     "Criteria (issue 2): front within 5 % RMS after one offset dT <= 0.3; "
                     "height within 3 % RMS with no shift."))
     if doc.get("theory"):
-        keys = ["front_error_max", "front_error_max_at_s", "front_error_end",
-                *(f"depth_rms_X{i + 1}" for i in range(len(case.sensors.x)))]
-        rows = [[NAMES[c], *(_fmt(e.get(k)) for k in keys), e.get("error", "")]
-                for c, e in doc["theory"].items()]
-        out.append(("Lubrication theory (Huppert 1982)", ["code", "front error, max over t >= 1 s",
-                                                          "at (s)", "front error at the end",
-                                                          *(f"depth RMS X{i + 1}" for i in
-                                                            range(len(case.sensors.x))),
-                                                          "note"], rows,
-                    "The reference is the thin-film equation solved from the release "
-                    "(compare.lubrication). Front error: x_run / x_theory - 1; depth RMS over "
-                    "the theory's peak at the sensor. tests/test_sph_current.py and "
-                    "tests/test_foam_current.py hold the codes to 5 % on the front."))
+        out.append(_theory_section(doc["theory"], case))
     return out
+
+
+def _theory_section(theory: dict[str, Any], case: Case
+                    ) -> tuple[str, list[str], list[list[str]], str]:
+    """The section of each code's errors against the lubrication current."""
+    sensors = [f"X{i + 1}" for i in range(len(case.sensors.x))]
+    keys = ["front_error_max", "front_error_max_at_s", "front_error_end",
+            *(f"depth_rms_{p}" for p in sensors)]
+    header = ["code", "front error, max over t >= 1 s", "at (s)", "front error at the end",
+              *(f"depth RMS {p}" for p in sensors), "note"]
+    rows = [[NAMES[c], *(_fmt(e.get(k)) for k in keys), e.get("error", "")]
+            for c, e in theory.items()]
+    return ("Lubrication theory (Huppert 1982)", header, rows,
+            "The reference is the thin-film equation solved from the release "
+            "(compare.lubrication). Front error: x_run / x_theory - 1; depth RMS over the "
+            "theory's peak at the sensor. tests/test_sph_current.py and "
+            "tests/test_foam_current.py hold the codes to 5 % on the front.")
 
 
 def _mapping(runs: dict[str, Run], case: Case) -> list[list[str]]:
