@@ -1,11 +1,12 @@
 """interFoam's front over a dry no-slip bed against lubrication theory (case
 ``current_newtonian``; compare.lubrication), the check tests/test_sph_current.py makes of SPH.
 
-At 1 cm cells the front agrees with the theory. At the 5 mm the flume's VOF reference uses
-it runs ahead: the cells on the bed hold air (alpha 0.7-0.9, as on the flume's bed, see
+On 1 cm cells the front agrees with the theory (2.3 %; depth RMS at X1-X3 0.1 / 8.6 / 13.0 %).
+On the 5 mm cells of the flume's VOF reference it runs ahead, 11.3 % (and 11.2 % on 2.5 mm
+cells): the cells on the bed hold air (alpha 0.7-0.9, as on the flume's bed, see
 docs/front_lag.md), the mud slides on it, and the current at 10 s is a slab about 38 mm deep
-where the theory has 23-53 mm. The strict xfail keeps that measured; it will report when a
-change of the VOF set-up mends it.
+where the theory has 23-53 mm (depth RMS 5.0 / 25.2 / 36.1 %). The strict xfail keeps that
+measured; it will report when a change of the VOF set-up mends it.
 """
 import pytest
 
