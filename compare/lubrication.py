@@ -116,13 +116,19 @@ def _front(x: np.ndarray, h: np.ndarray, cell: float, threshold: float) -> float
 
 def of_case(case: Case, times: np.ndarray, cell: float = 2e-3) -> Current:
     """The lubrication current of a case's release (its reservoir, slope, gravity and
-    Newtonian viscosity), with room to 1.5 flume lengths."""
+    Newtonian viscosity). The domain reaches 1.5 flume lengths, or further if the current
+    could: the release's length plus twice the similarity front at the last time (the
+    along-bed pressure term only slows the front below it), so no run outgrows it."""
     if case.fluid.rheology != "newtonian":
         raise ValueError(f"lubrication: case {case.name!r} is not Newtonian")
     g_along, g_y = case.gravity_vector
-    return current(case.reservoir.length, case.reservoir.depth, g_along, -g_y,
-                   case.fluid.viscosity / case.fluid.density, times,
-                   1.5 * case.flume.length, cell)
+    nu = case.fluid.viscosity / case.fluid.density
+    length, depth = case.reservoir.length, case.reservoir.depth
+    t_last = float(np.max(times, initial=0.0))
+    reach = length + 2.0 * float(similarity_front(length * depth, g_along, nu,
+                                                  np.array(t_last)))
+    return current(length, depth, g_along, -g_y, nu, times,
+                   max(1.5 * case.flume.length, reach), cell)
 
 
 def _reference(case: Case, t: np.ndarray, ref: Current | None) -> Current:

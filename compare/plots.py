@@ -42,11 +42,16 @@ def _line(ax, s: Series, code: str, quantity: str, probe: str, scale: float = 1.
                 lw=st.get("lw", 1.6), alpha=st.get("alpha", 1.0))
 
 
+def _ends(runs: Runs) -> list[float]:
+    """The last front sample time of each run."""
+    return [float(s.get("front", "bed")[0].max(initial=0.0)) for s in runs.values()]
+
+
 def time_view(runs: Runs, margin: float = 0.15) -> float | None:
     """End of the time axis when one run is much longer than the other (a 10 s VOF baseline
     beside a short SPH run would squeeze the SPH curves): the shorter end plus ``margin`` of
     it; None when the runs end within a factor 1.5 of each other (or only one ran)."""
-    ends = [float(s.get("front", "bed")[0].max(initial=0.0)) for s in runs.values()]
+    ends = _ends(runs)
     if len(ends) < 2 or min(ends) <= 0.0 or max(ends) <= 1.5 * min(ends):
         return None
     return min(ends) * (1.0 + margin)
@@ -74,7 +79,7 @@ def front(runs: Runs, case: Case) -> Figure:
         d = load_table("martin_moyce_1952_front.csv")
         ax.plot(d[:, 0] / math.sqrt(2 * g / a), d[:, 1] * a, "ko", ms=4, mfc="none",
                 label="Martin & Moyce (1952)")
-    ends = [float(s.get("front", "bed")[0].max(initial=0.0)) for s in runs.values()]
+    ends = _ends(runs)
     if case.name in LUBRICATION_CASES and max(ends, default=0.0) > 0.0:
         t = np.linspace(0.0, max(ends), 101)
         ax.plot(t, lubrication_current(case, t).front, "k:", lw=1.4, label="lubrication theory")

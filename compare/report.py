@@ -108,16 +108,23 @@ def _run_summary(r: Run) -> dict[str, Any]:
     return {k: m[k] for k in keys if k in m}
 
 
-def _experiment(runs: dict[str, Run], case: Case) -> dict[str, Any] | None:
-    if case.name != "dambreak_water":
-        return None
+def _each_code(runs: dict[str, Run], errors_of: Any) -> dict[str, Any]:
+    """``errors_of(series, case)`` of each code's run; a run it cannot judge gets its
+    reason (``{"error": ...}``)."""
     out = {}
     for c, r in runs.items():
         try:
-            out[c] = martin_moyce_errors(r.series, r.case)
+            out[c] = errors_of(r.series, r.case)
         except ValueError as e:
             out[c] = {"error": str(e)}
     return out
+
+
+def _experiment(runs: dict[str, Run], case: Case) -> dict[str, Any] | None:
+    """Each code's errors against Martin & Moyce (1952), for the water column."""
+    if case.name != "dambreak_water":
+        return None
+    return _each_code(runs, martin_moyce_errors)
 
 
 def _theory(runs: dict[str, Run], case: Case) -> dict[str, Any] | None:
@@ -125,13 +132,7 @@ def _theory(runs: dict[str, Run], case: Case) -> dict[str, Any] | None:
     reference of (compare.lubrication)."""
     if case.name not in lubrication.CASES:
         return None
-    out = {}
-    for c, r in runs.items():
-        try:
-            out[c] = lubrication.errors(r.case, r.series)
-        except ValueError as e:
-            out[c] = {"error": str(e)}
-    return out
+    return _each_code(runs, lambda series, c: lubrication.errors(c, series))
 
 
 # --------------------------------------------------------------------------- figures
