@@ -1,15 +1,15 @@
 """Two versions of the solver, side by side in one process: which steps faster?
 
     python3 benchmarks/step_ab.py TREE_A TREE_B [--threads 2] [--steps 1000] [--pairs 12]
-                                  [--t-state 5.0] [--state FILE]
+                                  [--t-state 5.0] [--state FILE] [--dx DX] [--scheme S]
 
 TREE_A and TREE_B are checkouts of this repository (``git worktree add``), A the change and
 B the baseline. Each tree's ``sph`` package is copied under a name of its own into a scratch
 folder, so both import side by side (``sph`` uses relative imports only; numba caches each
 copy apart, so the first run compiles both). Both start from one pickled flowing state, the
-default case (``slope20_h5``, dx = 6 mm) run to ``--t-state`` with the installed tree (kept
-in ``--state``), and then step in blocks of ``--steps``, A and B in turn (ABBA order), for
-``--pairs`` pairs; the ratio A / B is taken pair by pair.
+default case (``slope20_h5``, dx = 6 mm, or ``--dx`` and ``--scheme``) run to ``--t-state``
+with the installed tree (kept in ``--state``: delete it when changing the case), and then
+step in blocks of ``--steps``, A and B in turn (ABBA order), for ``--pairs`` pairs; the ratio A / B is taken pair by pair.
 
 Blocks alternated within one process see the same machine: on the 2-vCPU VMs the ratio of
 two identical trees spread 0.99-1.00 on 1 thread and 0.93-1.23 on 2 over such pairs, where
@@ -41,7 +41,7 @@ def _copy_package(tree: Path, name: str, into: Path) -> None:
     shutil.copytree(src, into / name, ignore=shutil.ignore_patterns("__pycache__"))
 
 
-def _state(path: Path, t_state: float, threads: int) -> dict:
+def _state(path: Path, t_state: float, threads: int, overrides: dict) -> dict:
     """The solver's pickled state at ``t_state`` (made once with the installed tree). Unlike
     ``compare.bench_sph.measure_state`` (no probes), the solver has the case's probes, so its
     step loop samples the obstacle window as the default run's does."""
@@ -49,9 +49,10 @@ def _state(path: Path, t_state: float, threads: int) -> dict:
         from compare import cases
         from compare.sph_adapter import probes_of, scene_of
         from sph.solver import Solver
-        case = cases.get("slope20_h5", {"run.snapshot_interval": 0.0})
+        case = cases.get("slope20_h5", {"run.snapshot_interval": 0.0, **overrides})
         s = Solver(scene_of(case), probes_of(case), threads)
-        print(f"step_ab: running slope20_h5 to t = {t_state} s for the state", flush=True)
+        print(f"step_ab: running slope20_h5 {overrides} to t = {t_state} s for the state",
+              flush=True)
         s.advance_to(t_state)
         path.write_bytes(pickle.dumps(s))
     return pickle.loads(path.read_bytes()).__getstate__()
@@ -82,8 +83,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--pairs", type=int, default=12)
     ap.add_argument("--t-state", type=float, default=5.0)
     ap.add_argument("--state", type=Path, default=Path(tempfile.gettempdir()) / "step_ab.pkl")
+    ap.add_argument("--dx", type=float, help="particle spacing (m; the case's 6 mm if not set)")
+    ap.add_argument("--scheme", choices=("explicit", "implicit"),
+                    help="viscous scheme (the case's implicit if not set)")
     a = ap.parse_args(argv)
-    state = _state(a.state, a.t_state, a.threads)
+    over = {k: val for k, val in (("sph.dx", a.dx), ("sph.viscous_scheme", a.scheme))
+            if val is not None}
+    state = _state(a.state, a.t_state, a.threads, over)
     scratch = Path(tempfile.mkdtemp(prefix="step_ab_"))
     try:
         _compare(a, state, scratch)

@@ -100,6 +100,7 @@ SCHEMA: dict[str, dict[str, tuple[Any, Any, str]]] = {
         "write_interval": (float, 0.5, "s, full field writes"),
         "max_delta_t": (float, 0.01, "s, cap of the adaptive time step"),
         "surface_tension": (float, 0.07, "N/m, liquid-air surface tension"),
+        "solver": (str, "interFoam", "interFoam (alpha by MULES, the stored baselines') | interIsoFoam (geometric, isoAdvector: less air under the mud, docs/front_lag.md)"),
     },
 }
 PHYSICAL_SECTIONS = ("flume", "reservoir", "obstacle", "sensors", "fluid", "run")

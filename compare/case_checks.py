@@ -1,9 +1,11 @@
 """Checks of a case beyond its keys' types: ranges, the geometry (reservoir, obstacle, sensors
 inside the flume and resolved by dx), the fluid's parameters for its rheology and the [sph]
-method choices. ``validate`` raises :class:`CaseError` with a one-line message."""
+and [foam] method choices. ``validate`` raises :class:`CaseError` with a one-line message."""
 from __future__ import annotations
 
 from typing import Any
+
+from foam_cases.params import SOLVERS
 
 from .case_error import CaseError
 
@@ -15,6 +17,17 @@ SPH_CHOICES: dict[str, tuple[str, ...]] = {
     "ghost_velocity": ("split", "no_slip"),
     "viscous_operator": ("stress", "laplacian"),
 }
+
+
+# the [foam] keys that name a method: their allowed values
+FOAM_CHOICES: dict[str, tuple[str, ...]] = {"solver": SOLVERS}
+
+
+def _choose(section: str, values: dict[str, Any], choices: dict[str, tuple[str, ...]]) -> None:
+    for key, allowed in choices.items():
+        if values[key] not in allowed:
+            names = ", ".join(allowed[:-1]) + " or " + allowed[-1]
+            raise CaseError(f"{section}.{key} must be {names}, got {values[key]!r}")
 
 
 def validate(d: dict[str, dict[str, Any]]) -> None:
@@ -86,10 +99,8 @@ def validate(d: dict[str, dict[str, Any]]) -> None:
     n_est = (res["length"] / sph["dx"]) * (res["depth"] / sph["dx"])
     if n_est > 5e6:
         raise CaseError(f"sph.dx = {sph['dx']} m would need {n_est:.3g} particles (limit 5e6)")
-    for key, allowed in SPH_CHOICES.items():
-        if sph[key] not in allowed:
-            names = ", ".join(allowed[:-1]) + " or " + allowed[-1]
-            raise CaseError(f"sph.{key} must be {names}, got {sph[key]!r}")
+    _choose("sph", sph, SPH_CHOICES)
+    _choose("foam", foam, FOAM_CHOICES)
     if sph["viscous_scheme"] == "implicit" and sph["viscous_operator"] != "laplacian":
         raise CaseError("sph.viscous_scheme = implicit needs sph.viscous_operator = laplacian")
     if foam["ranks"] < 1:

@@ -31,7 +31,7 @@ from foamlib import FoamFile
 from foam_cases import FlumeParams, ParamError, read_meta, write_case
 from foam_cases.bed_air import bed_air
 from foam_cases.reader import final_alpha, read_probes, read_rows, read_volume
-from foam_cases.runner import FoamError, FoamNotFound, openfoam_version, run
+from foam_cases.runner import FoamError, FoamNotFound, openfoam_version, run, solver_log
 
 from . import outdir
 from .case import PHYSICAL_SECTIONS, Case, CaseError
@@ -79,7 +79,8 @@ def to_params(case: Case) -> FlumeParams:
         nu_air=foam.air_viscosity, sigma=foam.surface_tension, dx=foam.dx,
         t_end=run_.t_end, output_interval=run_.output_interval,
         write_interval=min(foam.write_interval, run_.t_end), max_delta_t=foam.max_delta_t,
-        max_co=foam.max_co, max_alpha_co=foam.max_alpha_co, ranks=foam.ranks, **rheo)
+        max_co=foam.max_co, max_alpha_co=foam.max_alpha_co, ranks=foam.ranks,
+        solver=foam.solver, **rheo)
     try:
         p.check()
     except ParamError as e:
@@ -101,9 +102,12 @@ def _mapping(case: Case, p: FlumeParams) -> dict[str, str]:
 
 
 def _same_run(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    """Whether two parameter sets describe the same run, apart from how long it lasts."""
+    """Whether two parameter sets describe the same run, apart from how long it lasts (a key
+    that one set lacks, written before it existed, takes its default)."""
     keys = set(a) | set(b)
-    return all(a.get(k) == b.get(k) for k in keys - {"t_end", "write_interval"})
+    default = FlumeParams().as_dict()
+    return all(a.get(k, default.get(k)) == b.get(k, default.get(k))
+               for k in keys - {"t_end", "write_interval"})
 
 
 def _volume_check(case_dir: Path, rows: list) -> dict[str, Any]:
@@ -139,7 +143,7 @@ def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = Fal
         rows = read_rows(case_dir)
         alpha = final_alpha(case_dir)
     except (OSError, ValueError, KeyError, IndexError) as e:
-        raise FoamRunError(f"interFoam finished but its output in {case_dir} cannot be read "
+        raise FoamRunError(f"{p.solver} finished but its output in {case_dir} cannot be read "
                            f"({type(e).__name__}: {e})") from None
     write_csv(out_dir / "series.csv", Series.from_rows(rows))
     buf = io.BytesIO()
@@ -152,7 +156,7 @@ def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = Fal
         "dx": p.dx, "cells": meta["cells"], "ranks": p.ranks, "steps": _count_steps(case_dir),
         "t_end": p.t_end, "wall_time_s": wall_time_s, "resumed": resumed,
         "openfoam_version": openfoam_version(), "foamlib_version": foamlib.__version__,
-        "solver": "interFoam", "decomposition": "simple" if p.ranks > 1 else None,
+        "solver": p.solver, "decomposition": "simple" if p.ranks > 1 else None,
         "parameters": p.as_dict(), "mapping": _mapping(case, p),
         "grid": meta["grid"], "mud_volume": _volume_check(case_dir, rows),
         "bed_air": bed_air(alpha), "case_toml": case.to_toml(),
@@ -240,7 +244,7 @@ def _details(e: FoamError, out_dir: Path) -> str:
 
 def _count_steps(case_dir: Path) -> int:
     """Solver time steps in the log (all invocations of a resumed run)."""
-    log = case_dir / "log.interFoam"
+    log = solver_log(case_dir)
     if not log.is_file():
         return 0
     with open(log, errors="replace") as f:

@@ -1,4 +1,4 @@
-"""Write a ready-to-run interFoam case folder from :class:`FlumeParams`.
+"""Write a ready-to-run interFoam (or interIsoFoam) case folder from :class:`FlumeParams`.
 
 The folder is a copy of ``foam_cases/template`` (a complete flume case that runs by hand with
 ``./Allrun``) whose case-dependent entries are rewritten with foamlib: the mesh blocks, gravity,
@@ -24,6 +24,11 @@ from .probes import layout
 
 META = "foam_case.json"
 NU = DimensionSet(length=2, time=-1)  # kinematic viscosity
+# interIsoFoam's alpha controls: its interface and surface-cell tolerances, the bounding
+# passes and the clipping of alpha to [0, 1], within the ranges of OpenFOAM's own
+# interIsoFoam examples (damBreak: 1e-6, 1e-6, 3, 1e-12, clipped; the advection tests 1e-8)
+ISO_ADVECTOR = {"isoFaceTol": 1e-8, "surfCellTol": 1e-8, "nAlphaBounds": 3, "snapTol": 1e-12,
+                "clip": True}
 RHO = DimensionSet(mass=1, length=-3)
 
 
@@ -64,6 +69,11 @@ def write_case(p: FlumeParams, dest: str | Path) -> dict[str, Any]:
         _outflow_pressure(dest, outflow_face_centres(grid), p)
     _control(dest, p, lay)
     _decomposition(dest, p)
+    if p.solver == "interIsoFoam":
+        fvs = FoamFile(dest / "system" / "fvSolution")
+        with fvs:
+            for key, value in ISO_ADVECTOR.items():
+                fvs["solvers"]['"alpha.*"'][key] = value
     meta = {"params": p.as_dict(), "cells": grid.n_cells,
             "grid": {"xb": grid.xb, "yb": grid.yb, "nx": grid.nx, "ny": grid.ny,
                      "holes": sorted(grid.holes), "depth": grid.depth},
@@ -174,6 +184,7 @@ def _control(dest: Path, p: FlumeParams, lay: dict[str, Any]) -> None:
     (dest / "system" / "sampling").write_text(_sampling_text(functions), encoding="utf-8")
     cd = FoamFile(dest / "system" / "controlDict")
     with cd:
+        cd["application"] = p.solver  # Allrun and the runner start what this names
         cd["endTime"] = p.t_end
         # A whole number of write intervals up to endTime, so the final state is written.
         cd["writeInterval"] = p.t_end / math.ceil(p.t_end / p.write_interval - 1e-9)

@@ -11,6 +11,10 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 
+# the VOF solvers a case may run: the same two-phase model, two ways of advecting alpha
+SOLVERS = ("interFoam", "interIsoFoam")
+
+
 class ParamError(ValueError):
     """Parameters that cannot make a valid OpenFOAM case (one-line message)."""
 
@@ -53,6 +57,10 @@ class FlumeParams:
         MPI ranks (1 = serial).
     phase : str
         Name of the liquid phase (field ``alpha.<phase>``).
+    solver : str
+        ``"interFoam"`` (alpha advected by MULES with interface compression) or
+        ``"interIsoFoam"`` (geometric advection of the interface, isoAdvector: Roenby et al.
+        2016), one of ``SOLVERS``.
     """
 
     length: float = 3.0
@@ -86,6 +94,7 @@ class FlumeParams:
     max_alpha_co: float = 0.5
     ranks: int = 1
     phase: str = "mud"
+    solver: str = "interFoam"
 
     @property
     def has_obstacle(self) -> bool:
@@ -148,5 +157,7 @@ class FlumeParams:
         for x in self.sensors:
             if not (0 < x < self.length):
                 raise ParamError(f"sensor x = {x} m lies outside the flume")
+        if self.solver not in SOLVERS:
+            raise ParamError(f"solver must be {' or '.join(SOLVERS)}, got {self.solver!r}")
         if not self.phase.isidentifier():
             raise ParamError(f"phase name {self.phase!r} is not a plain word")

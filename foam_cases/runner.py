@@ -1,4 +1,5 @@
-"""Run a generated case: mesh, reservoir, decomposition, interFoam (serial or MPI), with logs,
+"""Run a generated case: mesh, reservoir, decomposition, the solver (interFoam or interIsoFoam,
+serial or MPI), with logs,
 a progress line, failure detection and resume.
 
 Each OpenFOAM application writes ``log.<application>`` in the case folder. The solver is
@@ -274,17 +275,28 @@ def _fmt_eta(s: float) -> str:
     return f"{int(s // 60)}:{int(s % 60):02d}" if s == s and s < 1e7 else "?"
 
 
+def solver_of(params: dict[str, Any]) -> str:
+    """The solver that a case's parameters name (cases written before there was a choice:
+    interFoam)."""
+    return str(params.get("solver", "interFoam"))
+
+
+def solver_log(case_dir: Path) -> Path:
+    """The log of the solver of the case in ``case_dir`` (``log.<solver>``)."""
+    return case_dir / f"log.{solver_of(read_meta(case_dir)['params'])}"
+
+
 def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start: float,
-               progress: bool = True, stream: IO[str] = sys.stderr, poll: float = 0.5
-               ) -> dict[str, Any]:
-    """Run interFoam (``mpirun -np N interFoam -parallel`` for N > 1) until endTime.
+               progress: bool = True, stream: IO[str] = sys.stderr, poll: float = 0.5,
+               solver: str = "interFoam") -> dict[str, Any]:
+    """Run ``solver`` (``mpirun -np N <solver> -parallel`` for N > 1) until endTime.
 
     Returns ``steps``, ``solver_wall_time_s``, ``t_reached``; raises :class:`FoamError` on a
     failure, quoting the end of the log.
     """
-    cmd = ["interFoam"] if ranks == 1 else [
-        "mpirun", "--oversubscribe", "-np", str(ranks), "interFoam", "-parallel"]
-    log = case_dir / "log.interFoam"
+    cmd = [solver] if ranks == 1 else [
+        "mpirun", "--oversubscribe", "-np", str(ranks), solver, "-parallel"]
+    log = case_dir / f"log.{solver}"
     mon = _Monitor(max_co)
     t0 = time.monotonic()
     last_print = 0.0
@@ -309,7 +321,7 @@ def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start:
                     last_print = now
                     frac = (mon.t - t_start) / max(t_end - t_start, 1e-12)
                     eta = (now - t0) * (1 - frac) / frac if frac > 0 else float("nan")
-                    stream.write(f"\rinterFoam t = {mon.t:.4f} / {t_end:g} s  "
+                    stream.write(f"\r{solver} t = {mon.t:.4f} / {t_end:g} s  "
                                  f"dt {mon.dt:.2e}  Co {mon.co:.2f}  "
                                  f"ETA {_fmt_eta(eta)}   ")
                     stream.flush()
@@ -330,9 +342,9 @@ def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start:
     if mon.failure or proc.returncode != 0:
         t = mon.failure_t if mon.failure_t is not None else mon.t
         reason = mon.failure or f"the solver exited with status {proc.returncode}"
-        raise FoamError(f"interFoam failed at t = {t:g} s: {reason}", log)
+        raise FoamError(f"{solver} failed at t = {t:g} s: {reason}", log)
     if mon.t < t_end - max(2 * mon.dt, 1e-9 * t_end):
-        raise FoamError(f"interFoam stopped at t = {mon.t:g} s, before endTime = {t_end:g} s, "
+        raise FoamError(f"{solver} stopped at t = {mon.t:g} s, before endTime = {t_end:g} s, "
                         "without an error", log)
     return {"steps": mon.steps, "solver_wall_time_s": time.monotonic() - t0,
             "t_reached": mon.t}
@@ -373,13 +385,14 @@ def run(case_dir: str | Path, progress: bool = True, resume: bool = False,
     cd["startFrom"] = "latestTime" if resumed else "startTime"
     steps = 0
     if start < t_end * (1 - 1e-9):
-        info = run_solver(case_dir, ranks, t_end, float(p["max_co"]), start, progress, stream)
+        info = run_solver(case_dir, ranks, t_end, float(p["max_co"]), start, progress, stream,
+                          solver=solver_of(p))
         steps = info["steps"]
     written = time_dirs(case_dir, ranks)
     if not written or max(written) < t_end * (1 - 1e-6):
-        raise FoamError(f"interFoam wrote no results at endTime = {t_end:g} s (latest written "
-                        f"time: {max(written) if written else 'none'})",
-                        case_dir / "log.interFoam")
+        raise FoamError(f"{solver_of(p)} wrote no results at endTime = {t_end:g} s (latest "
+                        f"written time: {max(written) if written else 'none'})",
+                        solver_log(case_dir))
     if ranks > 1:
         run_tool(case_dir, "reconstructPar", "-latestTime")
     return {"steps": steps, "wall_time_s": time.monotonic() - t0, "ranks": ranks,

@@ -41,6 +41,9 @@ def generated(tmp_path_factory) -> dict[str, Path]:
         case = cases.get(name, {"foam.dx": dx, "foam.ranks": 2, "sph.dx": 0.01})
         write_case(to_params(case), root / name)
         out[name] = root / name
+    iso = cases.get("slope20_h5", {"foam.dx": 0.025, "foam.solver": "interIsoFoam"})
+    write_case(to_params(iso), root / "iso")
+    out["iso"] = root / "iso"
     # A short flume with every feature and few probes (see below).
     write_case(FlumeParams(length=0.8, height=0.2, reservoir_length=0.2, reservoir_depth=0.1,
                            obstacle_x=0.5, window=(0.488, 0.5, 0.05), sensors=[0.6, 0.7],
@@ -54,7 +57,7 @@ def generated(tmp_path_factory) -> dict[str, Path]:
 # and system/sampling holds one probe per cell along the bed: foamlib reads it in the small
 # flume only; PyFoam reads it everywhere.
 @pytest.mark.parametrize("name", ["slope20_h5", "slope10_h0", "dambreak_water", "small",
-                                  "template"])
+                                  "template", "iso"])
 def test_every_dictionary_parses_with_foamlib_and_pyfoam(generated, name):
     files = _dict_files(generated[name])
     assert len(files) >= 12
@@ -108,6 +111,25 @@ def test_values_follow_the_case(generated):
     assert list(fns["window"]["fields"]) == ["p", "alpha.mud"]  # gauge p, not p_rgh
     names = [b[0] for b in FoamFile(d / "system" / "blockMeshDict")["boundary"]]
     assert names == ["bed", "upstreamWall", "obstacle", "atmosphere", "outflow", "frontAndBack"]
+
+
+def test_the_solver_follows_the_case(generated, tmp_path):
+    """interFoam by default; interIsoFoam with isoAdvector's alpha controls, which Allrun
+    and the runner start (controlDict's application)."""
+    from foam_cases.generate import ISO_ADVECTOR
+
+    for name, solver in (("slope20_h5", "interFoam"), ("iso", "interIsoFoam")):
+        assert FoamFile(generated[name] / "system" / "controlDict")["application"] == solver
+        alpha = FoamFile(generated[name] / "system" / "fvSolution")["solvers"]['"alpha.*"']
+        assert alpha["cAlpha"] == 1  # read by both (unused by isoAdvector)
+        for key, value in ISO_ADVECTOR.items():
+            assert alpha.get(key) == (value if solver == "interIsoFoam" else None), key
+    assert "$app" in (generated["iso"] / "Allrun").read_text()
+    with pytest.raises(ParamError, match="solver must be"):
+        FlumeParams(solver="interIso").check()
+    rc = main(["run", "--case", "slope20_h5", "--code", "foam", "--set",
+               "foam.solver=isoFoam", "--out", str(tmp_path / "runs")])
+    assert rc == 2 and not (tmp_path / "runs").exists()
 
 
 def test_newtonian_water_column(generated):
@@ -164,3 +186,14 @@ def test_blockmesh_accepts_the_generated_mesh(tmp_path):
     assert re.search(r"^\s*cells:\s*11995$", r.stdout, re.M), r.stdout[-2000:]
     boundary = FoamFile(d / "constant" / "polyMesh" / "boundary")
     assert "obstacle" in str(boundary.as_dict())
+
+
+def test_a_run_written_before_the_solver_choice_resumes_as_interfoam():
+    """Cases written before ``foam.solver`` existed lack the key: they are the interFoam run
+    (``--resume`` accepts them), and never an interIsoFoam one."""
+    from compare.foam_adapter import _same_run
+
+    new = to_params(cases.get("slope20_h5")).as_dict()
+    old = {k: v for k, v in new.items() if k != "solver"}
+    assert _same_run(old, new) and _same_run(new, old)
+    assert not _same_run(old, {**new, "solver": "interIsoFoam"})
