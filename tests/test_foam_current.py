@@ -8,7 +8,9 @@ docs/front_lag.md), the mud slides on it, and the current at 10 s is a slab abou
 where the theory has 23-53 mm (depth RMS 5.0 / 25.2 / 36.1 %). The strict xfail keeps that
 measured; it will report when a change of the VOF set-up mends it.
 
-interIsoFoam (``foam.solver``, geometric advection) on the same 5 mm cells leaves air in 12 %
+interIsoFoam (``foam.solver``, geometric advection) on 1 cm cells is within 1.0 % of the
+theory throughout (depth RMS 0.1 / 3.8 / 5.7 %; air in 1.5 % of the bed cells under the mud,
+0.09 % of the mud lost). On the 5 mm cells it leaves air in 12 %
 of the bed cells under the mud (interFoam 90 %) and ends 0.5 % from the theory, but leads it
 by up to 7.6 % on the way (at 3.3 s) and loses 0.36 % of its mud (interFoam 4e-6): its
 strict xfails keep those two.
@@ -24,6 +26,7 @@ from foam_util import needs_foam
 
 pytestmark = [pytest.mark.foam, pytest.mark.slow, needs_foam]
 FRONT_TOL = 0.05  # issue 5's front agreement, as for SPH
+DEPTH_TOL = 0.25  # the cross-code depth RMS tolerance, as tests/test_sph_current.py holds SPH
 
 
 def _front_error(tmp_path, dx):
@@ -42,6 +45,17 @@ def test_front_on_1cm_cells_is_within_5_percent_of_lubrication(tmp_path):
                    "theory (at 5.25 s; +10.1 % at 10 s): air in the bed cells")
 def test_front_on_the_reference_mesh_is_within_5_percent_of_lubrication(tmp_path):
     assert _front_error(tmp_path, 0.005) < FRONT_TOL
+
+
+def test_interisofoam_on_1cm_cells_is_within_5_percent_of_lubrication(tmp_path):
+    case = cases.get("current_newtonian", {"foam.dx": 0.01, "foam.ranks": 2,
+                                           "foam.solver": "interIsoFoam"})
+    meta = run_case(case, tmp_path / "foam", progress=False)
+    e = theory_errors(case, read_csv(tmp_path / "foam" / "series.csv"))
+    print(f"interIsoFoam 1 cm: {e}, bed air {meta['bed_air']}, mud {meta['mud_volume']}")
+    assert e["front_error_max"] < FRONT_TOL  # measured 0.97 % (at 9.95 s)
+    for k in ("depth_rms_X1", "depth_rms_X2", "depth_rms_X3"):
+        assert e[k] < DEPTH_TOL, k  # measured 0.1 / 3.8 / 5.7 %
 
 
 @pytest.fixture(scope="module")
