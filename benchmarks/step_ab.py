@@ -9,7 +9,8 @@ folder, so both import side by side (``sph`` uses relative imports only; numba c
 copy apart, so the first run compiles both). Both start from one pickled flowing state, the
 default case (``slope20_h5``, dx = 6 mm, or ``--dx`` and ``--scheme``) run to ``--t-state``
 with the installed tree (kept in ``--state``: delete it when changing the case), and then
-step in blocks of ``--steps``, A and B in turn (ABBA order), for ``--pairs`` pairs; the ratio A / B is taken pair by pair.
+step in blocks of ``--steps``, A and B in turn (ABBA order), for ``--pairs`` pairs; the ratio
+A / B is taken pair by pair.
 
 Blocks alternated within one process see the same machine: on the 2-vCPU VMs the ratio of
 two identical trees spread 0.99-1.00 on 1 thread and 0.93-1.23 on 2 over such pairs, where

@@ -24,12 +24,12 @@ from .probes import layout
 
 META = "foam_case.json"
 NU = DimensionSet(length=2, time=-1)  # kinematic viscosity
+RHO = DimensionSet(mass=1, length=-3)
 # interIsoFoam's alpha controls: its interface and surface-cell tolerances, the bounding
 # passes and the clipping of alpha to [0, 1], within the ranges of OpenFOAM's own
 # interIsoFoam examples (damBreak: 1e-6, 1e-6, 3, 1e-12, clipped; the advection tests 1e-8)
 ISO_ADVECTOR = {"isoFaceTol": 1e-8, "surfCellTol": 1e-8, "nAlphaBounds": 3, "snapTol": 1e-12,
                 "clip": True}
-RHO = DimensionSet(mass=1, length=-3)
 
 
 def template_dir() -> Path:

@@ -1,6 +1,5 @@
 """Run a generated case: mesh, reservoir, decomposition, the solver (interFoam or interIsoFoam,
-serial or MPI), with logs,
-a progress line, failure detection and resume.
+serial or MPI), with logs, a progress line, failure detection and resume.
 
 Each OpenFOAM application writes ``log.<application>`` in the case folder. The solver is
 started with :mod:`subprocess` rather than through foamlib because the runner must read its
