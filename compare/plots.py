@@ -24,7 +24,7 @@ from .metrics import first_contact  # noqa: E402
 from .series import Series  # noqa: E402
 
 STYLE = {"sph": {"color": "tab:blue", "ls": "-", "label": "SPH"},
-         "foam": {"color": "tab:orange", "ls": "--", "label": "VOF (interFoam)"}}
+         "foam": {"color": "tab:orange", "ls": "--", "label": "VOF"}}
 Runs = dict[str, Series]  # code -> series (only the codes that ran)
 
 

@@ -26,7 +26,7 @@ from .series import Series, atomic_write_text, read_csv, read_json, write_json
 
 CODES = ("sph", "foam")
 BED_AIR_WARN = 0.25  # share of the mud's columns: at 1 cm the slow current had 20 % (front +2 %)
-NAMES = {"sph": "SPH", "foam": "VOF (interFoam)"}
+NAMES = {"sph": "SPH", "foam": "VOF"}  # which VOF solver: the runs table (foam.solver)
 
 
 class Run:
@@ -281,7 +281,7 @@ def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
     labels = [("dx", "resolution (m)"), ("t_end", "simulated time (s)"),
               ("wall_time_s", "wall time (s)"), ("steps", "time steps"),
               ("fluid_particles_initial", "fluid particles"), ("cells", "cells"),
-              ("ranks", "MPI ranks"), ("threads", "threads"),
+              ("solver", "solver"), ("ranks", "MPI ranks"), ("threads", "threads"),
               ("binding_limit", "binding time-step limit"),
               ("particle_steps_per_s", "particle-steps per second"),
               ("bed_air", "air in the bed cells under the mud (final field)"),
