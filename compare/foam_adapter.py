@@ -31,7 +31,7 @@ from foamlib import FoamFile
 from foam_cases import FlumeParams, ParamError, read_meta, write_case
 from foam_cases.bed_air import bed_air
 from foam_cases.reader import final_alpha, read_probes, read_rows, read_volume
-from foam_cases.runner import FoamError, FoamNotFound, openfoam_version, run, solver_log
+from foam_cases.runner import FoamError, FoamNotFound, app_log, openfoam_version, run
 
 from . import outdir
 from .case import PHYSICAL_SECTIONS, Case, CaseError
@@ -153,7 +153,8 @@ def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = Fal
     doc = {
         "code": "foam", "case": case.name, "case_hash": case.hash(),
         "case_foam_hash": case.hash(PHYSICAL_SECTIONS + ("foam",)),
-        "dx": p.dx, "cells": meta["cells"], "ranks": p.ranks, "steps": _count_steps(case_dir),
+        "dx": p.dx, "cells": meta["cells"], "ranks": p.ranks,
+        "steps": _count_steps(case_dir, p.solver),
         "t_end": p.t_end, "wall_time_s": wall_time_s, "resumed": resumed,
         "openfoam_version": openfoam_version(), "foamlib_version": foamlib.__version__,
         "solver": p.solver, "decomposition": "simple" if p.ranks > 1 else None,
@@ -242,9 +243,9 @@ def _details(e: FoamError, out_dir: Path) -> str:
     return "\n".join(lines)
 
 
-def _count_steps(case_dir: Path) -> int:
-    """Solver time steps in the log (all invocations of a resumed run)."""
-    log = solver_log(case_dir)
+def _count_steps(case_dir: Path, solver: str) -> int:
+    """Solver time steps in its log (all invocations of a resumed run)."""
+    log = app_log(case_dir, solver)
     if not log.is_file():
         return 0
     with open(log, errors="replace") as f:

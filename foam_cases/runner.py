@@ -21,6 +21,7 @@ from typing import IO, Any
 from foamlib import FoamFile
 
 from .generate import read_meta
+from .params import FlumeParams
 
 BASHRC = "/usr/share/openfoam/etc/bashrc"
 TAIL = 25  # log lines quoted in an error
@@ -87,9 +88,14 @@ def _tail(path: Path, n: int = TAIL) -> str:
     return "\n".join(lines[-n:])
 
 
+def app_log(case_dir: Path, app: str) -> Path:
+    """The log of OpenFOAM application ``app`` in the case (``log.<app>``)."""
+    return case_dir / f"log.{app}"
+
+
 def run_tool(case_dir: Path, app: str, *args: str) -> None:
     """Run one OpenFOAM utility in the case, its output in ``log.<app>``; raise on failure."""
-    log = case_dir / f"log.{app}"
+    log = app_log(case_dir, app)
     with open(log, "w") as f:
         rc = subprocess.run([app, *args], cwd=case_dir, env=foam_env(), stdout=f,
                             stderr=subprocess.STDOUT, check=False).returncode
@@ -275,14 +281,9 @@ def _fmt_eta(s: float) -> str:
 
 
 def solver_of(params: dict[str, Any]) -> str:
-    """The solver that a case's parameters name (cases written before there was a choice:
-    interFoam)."""
-    return str(params.get("solver", "interFoam"))
-
-
-def solver_log(case_dir: Path) -> Path:
-    """The log of the solver of the case in ``case_dir`` (``log.<solver>``)."""
-    return case_dir / f"log.{solver_of(read_meta(case_dir)['params'])}"
+    """The solver that a case's parameters name (cases written before there was a choice
+    take ``FlumeParams``' default, interFoam)."""
+    return str(params.get("solver", FlumeParams.solver))
 
 
 def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start: float,
@@ -295,7 +296,7 @@ def run_solver(case_dir: Path, ranks: int, t_end: float, max_co: float, t_start:
     """
     cmd = [solver] if ranks == 1 else [
         "mpirun", "--oversubscribe", "-np", str(ranks), solver, "-parallel"]
-    log = case_dir / f"log.{solver}"
+    log = app_log(case_dir, solver)
     mon = _Monitor(max_co)
     t0 = time.monotonic()
     last_print = 0.0
@@ -391,7 +392,7 @@ def run(case_dir: str | Path, progress: bool = True, resume: bool = False,
     if not written or max(written) < t_end * (1 - 1e-6):
         raise FoamError(f"{solver_of(p)} wrote no results at endTime = {t_end:g} s (latest "
                         f"written time: {max(written) if written else 'none'})",
-                        solver_log(case_dir))
+                        app_log(case_dir, solver_of(p)))
     if ranks > 1:
         run_tool(case_dir, "reconstructPar", "-latestTime")
     return {"steps": steps, "wall_time_s": time.monotonic() - t0, "ranks": ranks,

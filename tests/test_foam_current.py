@@ -29,12 +29,20 @@ FRONT_TOL = 0.05  # issue 5's front agreement, as for SPH
 DEPTH_TOL = 0.25  # the cross-code depth RMS tolerance, as tests/test_sph_current.py holds SPH
 
 
+def _against_theory(out, dx, solver="interFoam"):
+    """Run the current with ``solver`` on ``dx`` cells into ``out``: (run.json, its errors
+    against the theory)."""
+    case = cases.get("current_newtonian", {"foam.dx": dx, "foam.ranks": 2,
+                                           "foam.solver": solver})
+    meta = run_case(case, out, progress=False)
+    e = theory_errors(case, read_csv(out / "series.csv"))
+    print(f"{solver} {dx * 1e3:g} mm: {e}, bed air {meta['bed_air']}, "
+          f"mud {meta['mud_volume']}")
+    return meta, e
+
+
 def _front_error(tmp_path, dx):
-    case = cases.get("current_newtonian", {"foam.dx": dx, "foam.ranks": 2})
-    run_case(case, tmp_path / "foam", progress=False)
-    e = theory_errors(case, read_csv(tmp_path / "foam" / "series.csv"))
-    print(f"interFoam {dx * 1e3:g} mm: {e}")
-    return e["front_error_max"]
+    return _against_theory(tmp_path / "foam", dx)[1]["front_error_max"]
 
 
 def test_front_on_1cm_cells_is_within_5_percent_of_lubrication(tmp_path):
@@ -48,11 +56,7 @@ def test_front_on_the_reference_mesh_is_within_5_percent_of_lubrication(tmp_path
 
 
 def test_interisofoam_on_1cm_cells_is_within_5_percent_of_lubrication(tmp_path):
-    case = cases.get("current_newtonian", {"foam.dx": 0.01, "foam.ranks": 2,
-                                           "foam.solver": "interIsoFoam"})
-    meta = run_case(case, tmp_path / "foam", progress=False)
-    e = theory_errors(case, read_csv(tmp_path / "foam" / "series.csv"))
-    print(f"interIsoFoam 1 cm: {e}, bed air {meta['bed_air']}, mud {meta['mud_volume']}")
+    e = _against_theory(tmp_path / "foam", 0.01, "interIsoFoam")[1]
     assert e["front_error_max"] < FRONT_TOL  # measured 0.97 % (at 9.95 s)
     for k in ("depth_rms_X1", "depth_rms_X2", "depth_rms_X3"):
         assert e[k] < DEPTH_TOL, k  # measured 0.1 / 3.8 / 5.7 %
@@ -61,13 +65,7 @@ def test_interisofoam_on_1cm_cells_is_within_5_percent_of_lubrication(tmp_path):
 @pytest.fixture(scope="module")
 def iso_5mm(tmp_path_factory):
     """interIsoFoam on the reference's 5 mm cells: (run.json, errors against the theory)."""
-    case = cases.get("current_newtonian", {"foam.dx": 0.005, "foam.ranks": 2,
-                                           "foam.solver": "interIsoFoam"})
-    out = tmp_path_factory.mktemp("iso") / "foam"
-    meta = run_case(case, out, progress=False)
-    e = theory_errors(case, read_csv(out / "series.csv"))
-    print(f"interIsoFoam 5 mm: {e}, bed air {meta['bed_air']}, mud {meta['mud_volume']}")
-    return meta, e
+    return _against_theory(tmp_path_factory.mktemp("iso") / "foam", 0.005, "interIsoFoam")
 
 
 def test_interisofoam_ends_on_the_theory_with_little_bed_air(iso_5mm):
