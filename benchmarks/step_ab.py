@@ -106,8 +106,8 @@ def _compare(a: argparse.Namespace, state: dict, scratch: Path) -> None:
     mods = [importlib.import_module(f"sph_{k}.solver") for k in "ab"]
     numba.set_num_threads(a.threads)
     sa, sb = (_solver(m, state) for m in mods)
-    _block(sa, a.steps // 4)  # untimed
-    _block(sb, a.steps // 4)
+    _block(sa, max(1, a.steps // 4))  # untimed
+    _block(sb, max(1, a.steps // 4))
     ta, tb = [], []
     for i in range(a.pairs):
         if i % 2:

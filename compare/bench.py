@@ -39,6 +39,13 @@ SCHEMES = ("explicit", "implicit")
 THREADS = (1, 2)
 PARTS = ("cost", "pysph", "solution", "error", "specialise", "order")
 MAX_BLOCK_STEPS = 250  # a timed block is at most this many steps (tiny scenes)
+# The cost part times the implicit scheme at every size from the same flow time, past CG's
+# start-up: from rest its first steps have no earlier corrections to start from (at 160k
+# particles 9.4 iterations a step over steps 2-27, 3.4-4.0 from t = 3 ms on, 2.3 at 20 ms),
+# and the biggest scene's few timed steps would otherwise all fall in it. The explicit step
+# has no iterative part; its limit dt <= 0.125 rho h^2 / mu would make reaching t = 4 ms cost
+# 13,000 steps at 160k, so it is timed from rest.
+COST_T = 0.004
 PYSPH_PYTHON = os.environ.get("COMPARE_PYSPH_PYTHON", "/work/venvs/pysph/bin/python")
 PYSPH_DRIVER = Path(__file__).resolve().parents[1] / "benchmarks" / "pysph_dam_break.py"
 # (case, dx): dambreak_water at a / 38 (38 x 76 = 2,888 fluid particles), slope20_h5 coarse
@@ -61,6 +68,7 @@ class Plan:
     parts: tuple[str, ...] = PARTS
     repeats: int = 5
     pset: float = 1.0e6            # particle-steps per timed block (sets steps per block)
+    cost_t: float = COST_T         # s, flow time each size of the cost part reaches untimed
     pysph_python: str = PYSPH_PYTHON
     pysph_dx: tuple[float, ...] = (0.03, 0.02)
     pysph_tf: float = 0.5
@@ -253,7 +261,9 @@ def bench_cost(plan: Plan) -> list[dict[str, Any]]:
                 spec = {"case": "slope20_h5", "threads": th, "repeats": plan.repeats,
                         "overrides": {"sph.dx": dx_for(n), "sph.viscous_scheme": scheme,
                                       "sph.threads": th},
-                        "warm_steps": max(2, steps // 4), "steps": steps}
+                        "warm_t": plan.cost_t if scheme == "implicit" else 0.0,
+                        "warm_steps": max(2, steps // 4),
+                        "steps": steps}
                 r = sph_child(spec)
                 row = {"n_target": n, "scheme": scheme, "threads": th,
                        "dx": spec["overrides"]["sph.dx"], "ok": r["ok"], "error": r["error"],
@@ -262,6 +272,7 @@ def bench_cost(plan: Plan) -> list[dict[str, Any]]:
                     res = r["result"]
                     row.update({"fluid_particles": res["fluid_particles"],
                                 "warm_s": res["warm_s"], "dt": res["dt_last"],
+                                "t_timed": res["t_timed"],
                                 **{k: stats(v) for k, v in block_rates(res["blocks"]).items()}})
                     say(plan, f"cost N={res['fluid_particles']} {scheme} {th} thr: "
                         f"{row['ns_per_particle_step']['median']:.0f} ns/particle-step, "

@@ -65,11 +65,12 @@ def cost_section(rows: list[dict[str, Any]]) -> list[str]:
     out = ["## 1. SPH cost per particle-step, `slope20_h5` (stepping only)", "",
            "| fluid N | dx (mm) | viscous scheme | threads | particles/step (fluid+ghost) | "
            "ns / particle-step | ns / fluid particle-step | CPU ns / particle-step (all "
-           "threads) | CG iterations/step | peak RSS (MB) | steps x blocks |", "|---" * 11 + "|"]
+           "threads) | CG iterations/step | peak RSS (MB) | timed from t (ms) | "
+           "steps x blocks |", "|---" * 12 + "|"]
     for r in rows:
         if not r["ok"]:
             out.append(f"| ~{r['n_target']} | {1e3 * r['dx']:.2f} | {r['scheme']} | "
-                       f"{r['threads']} | failed: {_clean(r['error'], 80)} ||||||| ")
+                       f"{r['threads']} | failed: {_clean(r['error'], 80)} |||||||| ")
             continue
         out.append(
             f"| {r['fluid_particles']} | {1e3 * r['dx']:.2f} | {r['scheme']} | {r['threads']} | "
@@ -77,9 +78,12 @@ def cost_section(rows: list[dict[str, Any]]) -> list[str]:
             f"{_mmm(r['ns_per_particle_step'])} | {_mmm(r['ns_per_fluid_particle_step'])} | "
             f"{_mmm(r.get('cpu_ns_per_particle_step'))} | "
             f"{_f(r['solver_iterations_per_step']['median'], '{:.1f}')} | "
-            f"{r['rss_mb']:.0f} | {r['steps_per_block']['median']:.0f} x "
-            f"{r['ns_per_particle_step']['n']} |")
-    out += ["", "Median (min-max) over the timed blocks. Targets (issue 5):", ""]
+            f"{r['rss_mb']:.0f} | {_f(1e3 * r.get('t_timed', math.nan), '{:.2f}')} | "
+            f"{r['steps_per_block']['median']:.0f} x {r['ns_per_particle_step']['n']} |")
+    out += ["", "Median (min-max) over the timed blocks. The implicit scheme is timed at every "
+            "size from the same flow time, reached untimed (`COST_T` in compare/bench.py): "
+            "past CG's start-up from rest, where it has no earlier corrections to start from. "
+            "The explicit scheme is timed from rest. Targets (issue 5):", ""]
     ok = [r for r in rows if r["ok"]]
     for scheme in sorted({r["scheme"] for r in ok}):
         two = [r for r in ok if r["scheme"] == scheme and r["threads"] == 2]
@@ -262,6 +266,8 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
                 if q in r:
                     add("cost", "slope20_h5", "sph", cfg, r["threads"], q, r[q])
             add("cost", "slope20_h5", "sph", cfg, r["threads"], "peak_rss_mb", r["rss_mb"])
+            add("cost", "slope20_h5", "sph", cfg, r["threads"], "timed_from_t_s",
+                r.get("t_timed"))
     for r in (results.get("pysph") or {}).get("rows", []):
         cfg = f"dx={r['dx']:g};particles={r['particles']}"
         for q in ("ns_per_particle_step", "ns_per_fluid_particle_step",

@@ -3,9 +3,10 @@
 ``python -m compare.bench_sph SPEC_JSON`` prints one JSON line. ``SPEC_JSON`` holds ``case``
 (a named case), ``overrides`` (dotted case keys), ``threads`` and ``mode``:
 
-- ``"steps"``: the cost of the compiled step loop alone. The scene is built, ``warm_steps``
-  steps are taken (numba loads or compiles the kernels then; that time is reported apart as
-  ``warm_s``), then ``repeats`` blocks of ``steps`` steps are each timed with
+- ``"steps"``: the cost of the compiled step loop alone. The scene is built, run untimed to
+  the flow time ``warm_t`` (if given) and ``warm_steps`` steps more (numba loads or compiles
+  the kernels then; all of it is reported apart as ``warm_s``; ``t_timed`` is the time
+  reached), then ``repeats`` blocks of ``steps`` steps are each timed with
   ``time.perf_counter`` (wall) and ``time.process_time`` (CPU of all threads: on a shared
   machine it shows the cost apart from the waiting). Per block: wall and CPU time,
   particle-steps (fluid + ghost) and fluid particle-steps, from the solver's own counters;
@@ -90,8 +91,11 @@ def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
     setup = time.perf_counter() - t0
     t_end = scene.t_end
     t0 = time.perf_counter()
+    if spec.get("warm_t"):
+        solver.advance_to(min(float(spec["warm_t"]), t_end), max_steps=10 ** 9)
     solver.advance_to(t_end, max_steps=int(spec["warm_steps"]))
     warm = time.perf_counter() - t0
+    t_timed = solver.t
     blocks = []
     for _ in range(int(spec["repeats"])):
         s0, p0, f0, i0 = _counters(solver)
@@ -106,7 +110,7 @@ def measure_steps(spec: dict[str, Any]) -> dict[str, Any]:
     if spec.get("state_out"):
         np.savez(spec["state_out"], **{k: getattr(solver, k) for k in STATE_FIELDS})
     return {"fluid_particles": int(scene.n), "setup_s": setup, "warm_s": warm,
-            "dx": case.sph.dx, "h": scene.numerics.h, "t_reached": solver.t,
+            "dx": case.sph.dx, "h": scene.numerics.h, "t_timed": t_timed, "t_reached": solver.t,
             "dt_last": _last_dt(solver),
             "blocks": blocks, "peak_rss_kb": _peak_rss_kb(), "steps_total": solver.steps,
             "switches": sw.describe(solver.scheme), "state_sha256": state_digest(solver)}

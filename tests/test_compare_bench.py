@@ -45,6 +45,21 @@ def test_tiny_quick_bench_writes_table_and_csv(tmp_path, capsys):
     for r in cost:
         lo, med, hi = float(r["min"]), float(r["median"]), float(r["max"])
         assert math.isfinite(med) and 0 < lo <= med <= hi
+    # the implicit scheme is timed past a flow time reached untimed (compare.bench.COST_T),
+    # the explicit one from rest, each after a quarter block's warm steps
+    t0 = {r["config"].split(";")[-1]: float(r["median"]) for r in table
+          if r["quantity"] == "timed_from_t_s"}
+    assert 0.0 < t0["explicit"] < t0["implicit"]
+
+
+def test_a_cost_child_is_timed_from_its_warm_up_time():
+    from compare import bench_sph
+    spec = {"case": "slope20_h5", "threads": 1, "overrides": {"sph.dx": 0.03},
+            "warm_t": 0.02, "warm_steps": 1, "steps": 2, "repeats": 1}
+    res = bench_sph.measure_steps(spec)
+    # warm_t, then one step more (dt about 0.4 ms at this size), then the timed block
+    assert 0.02 < res["t_timed"] < 0.02 + 3.0 * res["dt_last"]
+    assert res["t_reached"] > res["t_timed"] and res["blocks"][0]["steps"] == 2
 
 
 SPECIALISED = ["viscous", "split"]
