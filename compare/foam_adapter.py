@@ -30,6 +30,7 @@ from foamlib import FoamFile
 
 from foam_cases import FlumeParams, ParamError, read_meta, write_case
 from foam_cases.bed_air import bed_air
+from foam_cases.trapped_air import trapped_air
 from foam_cases.reader import final_alpha, read_probes, read_rows, read_volume
 from foam_cases.runner import FoamError, FoamNotFound, app_log, openfoam_version, run
 
@@ -142,6 +143,7 @@ def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = Fal
     try:
         rows = read_rows(case_dir)
         alpha = final_alpha(case_dir)
+        air = trapped_air(case_dir)
     except (OSError, ValueError, KeyError, IndexError) as e:
         raise FoamRunError(f"{p.solver} finished but its output in {case_dir} cannot be read "
                            f"({type(e).__name__}: {e})") from None
@@ -160,7 +162,7 @@ def summarize(case: Case, out_dir: Path, wall_time_s: float, resumed: bool = Fal
         "solver": p.solver, "decomposition": "simple" if p.ranks > 1 else None,
         "parameters": p.as_dict(), "mapping": _mapping(case, p),
         "grid": meta["grid"], "mud_volume": _volume_check(case_dir, rows),
-        "bed_air": bed_air(alpha), "case_toml": case.to_toml(),
+        "bed_air": bed_air(alpha), "trapped_air": air, "case_toml": case.to_toml(),
     }
     write_json(out_dir / "run.json", doc)
     return doc

@@ -26,6 +26,10 @@ from .series import Series, atomic_write_text, read_csv, read_json, write_json
 
 CODES = ("sph", "foam")
 BED_AIR_WARN = 0.25  # share of the mud's columns: at 1 cm the slow current had 20 % (front +2 %)
+# share of the flume's mud riding on trapped air at a written time (foam_cases.trapped_air):
+# interFoam's slope20_h5 reaches 10.6 % at 1 s on 1 cm cells (4.3 % on 2 cm cells, too coarse
+# to hold the 1-2 cm layer), slope20_h0 0.2 % at most
+TRAPPED_AIR_WARN = 0.05
 NAMES = {"sph": "SPH", "foam": "VOF"}  # which VOF solver: the runs table (foam.solver)
 
 
@@ -193,7 +197,8 @@ def _sections(runs: dict[str, Run], case: Case, comp: Comparison | None,
     out.append(("Verdict", [], [], doc["verdict"] + ". " + (
         "Only metrics both codes resolve are gated; rise times are reported, never gated "
         "(interFoam's time step at 5 mm exceeds the SPH acoustic rise, and an incompressible "
-        "solver has no acoustic rise)." if comp else "") + _bed_air_warning(runs)))
+        "solver has no acoustic rise)." if comp else "") + _bed_air_warning(runs)
+        + _trapped_air_warning(runs)))
     out.append(("Case", ["section", "values"],
                 [[sec, ", ".join(f"{k} = {_fmt(v)}" for k, v in case.data[sec].items())]
                  for sec in ("flume", "reservoir", "obstacle", "sensors", "fluid", "run")], ""))
@@ -277,6 +282,18 @@ def _bed_air_warning(runs: dict[str, Run]) -> str:
             "(docs/front_lag.md).")
 
 
+def _trapped_air_warning(runs: dict[str, Run]) -> str:
+    """A sentence when, at some written time, much of the VOF run's mud rode on air trapped
+    beneath it (foam_cases.trapped_air): the nappe's air, sealed in 2D."""
+    air = runs["foam"].meta.get("trapped_air") if "foam" in runs else None
+    if not air or not air.get("max_share") or air["max_share"] < TRAPPED_AIR_WARN:
+        return ""
+    return (f" VOF: at {air['t_max']:g} s, {100 * air['max_share']:.0f} % of its mud rode on "
+            f"air trapped beneath it (up to {air['max_air_l_per_m']:.1f} l/m of air): a 2D "
+            "two-phase model seals the air under the nappe past the obstacle, and the mud "
+            "slides on it faster than on the bed (docs/front_lag.md, section 3).")
+
+
 def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
     labels = [("dx", "resolution (m)"), ("t_end", "simulated time (s)"),
               ("wall_time_s", "wall time (s)"), ("steps", "time steps"),
@@ -285,11 +302,17 @@ def _runs_table(runs: dict[str, Run]) -> list[list[str]]:
               ("binding_limit", "binding time-step limit"),
               ("particle_steps_per_s", "particle-steps per second"),
               ("bed_air", "air in the bed cells under the mud (final field)"),
+              ("trapped_air", "mud riding on trapped air (written fields)"),
               ("openfoam_version", "OpenFOAM"), ("versions", "Python packages"),
               ("from_baseline", "taken from baseline")]
     rows = []
     for key_, label in labels:
         vals = [runs[c].meta.get(key_) for c in runs]
+        if key_ == "trapped_air":  # its largest share, not the series
+            vals = [None if v is None else {
+                **{k: v.get(k) for k in ("max_share", "t_max", "max_air_l_per_m")},
+                **({"from a rerun to (s)": v["from_rerun"]["t_end"]} if "from_rerun" in v
+                   else {})} for v in vals]
         if any(v is not None for v in vals):
             rows.append([label, *(_fmt(v if not isinstance(v, dict) else ", ".join(
                 f"{a} {_fmt(b)}" for a, b in v.items())) for v in vals)])

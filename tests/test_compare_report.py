@@ -136,6 +136,22 @@ def test_report_says_when_the_vof_bed_holds_air(tmp_path):
     assert "holds air under" not in (root / "report" / "report.md").read_text()
 
 
+def test_report_says_when_the_vof_mud_rode_on_trapped_air(tmp_path):
+    root = tmp_path / "runs" / "slope20_h5"
+    write_run(root / "sph", "sph", flume_series(t_end=0.6))
+    air = {"times": [0.5, 1.0], "share": [0.06, 0.106], "air_l_per_m": [7.7, 7.6],
+           "max_share": 0.106, "t_max": 1.0, "max_air_l_per_m": 7.7}
+    write_run(root / "foam", "foam", flume_series(t_end=0.6), trapped_air=air)
+    render(root)
+    text = (root / "report" / "report.md").read_text()
+    assert "at 1 s, 11 % of its mud rode on air trapped beneath it (up to 7.7 l/m" in text
+    assert "max_share 0.106, t_max 1, max_air_l_per_m 7.7" in text  # the runs table
+    write_run(root / "foam", "foam", flume_series(t_end=0.6),
+              trapped_air={**air, "max_share": 0.01})
+    render(root)
+    assert "rode on air" not in (root / "report" / "report.md").read_text()
+
+
 def test_design_summary_uses_the_reference_flows_beside_the_run(tmp_path, monkeypatch):
     import math
 
