@@ -270,11 +270,19 @@ def _mapping(runs: dict[str, Run], case: Case) -> list[list[str]]:
     return rows
 
 
+def _vof_air(runs: dict[str, Run], key_: str, share: str, warn: float
+             ) -> dict[str, Any] | None:
+    """The VOF run's air diagnostic ``key_`` from its metadata when its ``share`` reaches
+    ``warn``, else None (no VOF run, a run made before the diagnostic, or little air)."""
+    air = runs["foam"].meta.get(key_) if "foam" in runs else None
+    return air if air and (air.get(share) or 0.0) >= warn else None
+
+
 def _bed_air_warning(runs: dict[str, Run]) -> str:
     """A sentence when the VOF run's bed cells under the mud hold air (foam_cases.bed_air):
     its mud then slides on it, and its front runs ahead of a no-slip one."""
-    air = runs["foam"].meta.get("bed_air") if "foam" in runs else None
-    if not air or not air.get("share_with_air") or air["share_with_air"] < BED_AIR_WARN:
+    air = _vof_air(runs, "bed_air", "share_with_air", BED_AIR_WARN)
+    if air is None:
         return ""
     return (f" VOF: the bed cell holds air under {100 * air['share_with_air']:.0f} % of the "
             f"mud's columns (mean alpha {air['mean_bed_alpha']:.2f}, {air['air_mm']:.2f} mm of "
@@ -285,8 +293,8 @@ def _bed_air_warning(runs: dict[str, Run]) -> str:
 def _trapped_air_warning(runs: dict[str, Run]) -> str:
     """A sentence when, at some written time, much of the VOF run's mud rode on air trapped
     beneath it (foam_cases.trapped_air): the nappe's air, sealed in 2D."""
-    air = runs["foam"].meta.get("trapped_air") if "foam" in runs else None
-    if not air or not air.get("max_share") or air["max_share"] < TRAPPED_AIR_WARN:
+    air = _vof_air(runs, "trapped_air", "max_share", TRAPPED_AIR_WARN)
+    if air is None:
         return ""
     return (f" VOF: at {air['t_max']:g} s, {100 * air['max_share']:.0f} % of its mud rode on "
             f"air trapped beneath it (up to {air['max_air_l_per_m']:.1f} l/m of air): a 2D "
