@@ -41,12 +41,15 @@ def _rows(csv: Path) -> dict[tuple[str, str, str], str]:
 def _departing_rows(run_csv: Path, base_csv: Path, t_end: float) -> int:
     """Rows of the rerun's series before its end time (the step that lands on it is not the
     baseline's) that the baseline lacks or holds another value in; raises if it has none.
+    A probe the baseline does not have at all (added after it was made, as the obstacle
+    section Xobs) is left out.
 
     Values agree to the last of their nine significant digits (``ROW_RTOL``): the obstacle
     force, summed from the window's samples by numpy, came back one unit off there in 11 of
     16,661 rows of a slope20_h5 rerun on another CPU, where every field value was the same."""
     run, base = _rows(run_csv), _rows(base_csv)
-    early = [k for k in run if float(k[0]) < t_end - 1e-9]
+    probes = {k[1:] for k in base}
+    early = [k for k in run if float(k[0]) < t_end - 1e-9 and k[1:] in probes]
     if not early:
         raise BaselineError(f"{run_csv}: no rows to check against the baseline")
     return sum(k not in base or not math.isclose(float(base[k]), float(run[k]),

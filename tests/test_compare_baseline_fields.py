@@ -36,6 +36,15 @@ def test_the_diagnostic_joins_the_baseline_with_its_source(store, tmp_path):
     assert (store / "slope20_h5" / "foam" / "series.csv").read_text() == before
 
 
+def test_a_probe_added_after_the_baseline_is_left_out(tmp_path, monkeypatch):
+    root = tmp_path / "store"
+    monkeypatch.setattr(B, "BASELINES", root)
+    write_run(root / "slope20_h5" / "foam", "foam",
+              flume_series(t_end=1.0, obstacle_section=False), ranks=2)  # no Xobs rows
+    add_field_diagnostics("slope20_h5", _rerun(tmp_path))
+    assert "trapped_air" in read_json(root / "slope20_h5" / "foam" / "run.json")
+
+
 def test_a_rerun_that_is_not_the_baseline_is_refused(store, tmp_path, capsys):
     shifted = flume_series(t_end=0.5, depth_scale=1.01)  # departs from the baseline's rows
     for bad, says in ((_rerun(tmp_path, ranks=1, name="np1"), "ranks"),
