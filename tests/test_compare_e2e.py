@@ -32,6 +32,9 @@ def test_compare_run_against_the_vof_baseline(tmp_path, capsys):
         "pass", "fail")
     assert (root / "report" / "index.html").stat().st_size > 50_000
     assert json.loads((root / "foam" / "run.json").read_text())["from_baseline"]
+    # the reference's mud rode on the nappe's air (from a rerun: compare.baseline_fields)
+    assert "of its mud rode on air trapped beneath it" in (
+        root / "report" / "report.md").read_text()
     capsys.readouterr()
     assert main(["report", str(root)]) == 0   # re-render without rerunning
 
