@@ -68,7 +68,7 @@ class Plan:
     parts: tuple[str, ...] = PARTS
     repeats: int = 5
     pset: float = 1.0e6            # particle-steps per timed block (sets steps per block)
-    cost_t: float = COST_T         # s, flow time each size of the cost part reaches untimed
+    cost_t: float = COST_T         # s, flow time the cost part's implicit children reach untimed
     pysph_python: str = PYSPH_PYTHON
     pysph_dx: tuple[float, ...] = (0.03, 0.02)
     pysph_tf: float = 0.5

@@ -30,9 +30,9 @@ from foamlib import FoamFile
 
 from foam_cases import FlumeParams, ParamError, read_meta, write_case
 from foam_cases.bed_air import bed_air
-from foam_cases.trapped_air import trapped_air
 from foam_cases.reader import final_alpha, read_probes, read_rows, read_volume
 from foam_cases.runner import FoamError, FoamNotFound, app_log, openfoam_version, run
+from foam_cases.trapped_air import trapped_air
 
 from . import outdir
 from .case import PHYSICAL_SECTIONS, Case, CaseError
