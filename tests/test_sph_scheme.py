@@ -47,15 +47,27 @@ def test_scene_switches():
 
 
 def test_specialised_water_matches_general_path():
-    """Dropping the terms that are zero for water changes no bit of the result."""
+    """Dropping the terms that are zero for water changes the result by rounding only.
+
+    The two variants are compiled apart, with reassociation allowed (``scheme.FASTMATH``), so
+    LLVM may order a sum differently in each. With AVX2 code they came out bit-identical; on
+    a Zen 4 VM, whose AVX-512 the vectoriser uses, they differ by up to 3.8e-15 relative in
+    x after these 0.02 s (bit-identical again with AVX-512 switched off through
+    NUMBA_CPU_FEATURES). A dropped term of any physical size would move them by far more than
+    the 1e-12 allowed here."""
     over = {"sph.dx": 0.01, "run.t_end": 0.02}
     fast, slow = _solver("dambreak_water", over), _solver("dambreak_water", over, general=True)
     assert slow.scheme == sw.GENERAL | sw.SPLIT and fast.scheme != slow.scheme
     a, b = fast.run(), slow.run()
     assert a.steps == b.steps > 10
     for name in ("x", "y", "u", "v", "rho"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
-    assert a.rows == b.rows
+        got, want = getattr(a, name), getattr(b, name)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+    # probe rows (t, quantity, probe, value): the step's dt follows the state, so t too
+    assert [r[1:3] for r in a.rows] == [r[1:3] for r in b.rows]
+    for k in (0, 3):
+        got, want = (np.array([r[k] for r in rows], dtype=float) for rows in (a.rows, b.rows))
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
 
 
 def test_only_requested_probes():
