@@ -62,7 +62,8 @@ def add_field_diagnostics(name: str, run_dir: Path, root: Path | None = None
     """Copy ``FIELD_KEYS`` from the run in ``run_dir`` into the VOF baseline of case ``name``.
 
     The run must be the baseline's case but for a shorter ``run.t_end``, on the baseline's
-    rank count, and repeat its series row for row. Returns the baseline's new run.json.
+    rank count, and repeat its series row for row (``_departing_rows``). Returns the
+    baseline's new run.json.
 
     Raises
     ------

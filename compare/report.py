@@ -297,9 +297,9 @@ def _trapped_air_warning(runs: dict[str, Run]) -> str:
     if air is None:
         return ""
     return (f" VOF: at {air['t_max']:g} s, {100 * air['max_share']:.0f} % of its mud rode on "
-            f"air trapped beneath it (up to {air['max_air_l_per_m']:.1f} l/m of air): a 2D "
-            "two-phase model seals the air under the nappe past the obstacle, and the mud "
-            "slides on it faster than on the bed (docs/front_lag.md, section 3).")
+            f"air trapped beneath it (up to {air['max_air_l_per_m']:.1f} l/m of air): in 2D "
+            "the air under the nappe past the obstacle can leave only through the mud, and "
+            "the mud slides on it faster than on the bed (docs/front_lag.md, section 3).")
 
 
 def _runs_table(runs: dict[str, Run]) -> list[list[str]]:

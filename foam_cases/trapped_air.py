@@ -1,9 +1,10 @@
 """Air trapped under interFoam's mud: a diagnostic of the written fields.
 
 Mud that jumps the obstacle lands beyond it and seals the air under its nappe. In a 2D
-incompressible two-phase model that air cannot escape sideways, as it could in a real flume,
-so for a second or two the mud past the obstacle slides on an air layer a centimetre or two
-thick, far faster than on the no-slip bed (docs/front_lag.md, section 3: on slope20_h5 at
+incompressible two-phase model that air can leave only by rising through the mud (in a real
+flume it may also escape past the nappe's edges; how much of it one would keep is not known
+here), so for a second or two the mud past the obstacle slides on an air layer a centimetre
+or two thick, far faster than on the no-slip bed (docs/front_lag.md, section 3: on slope20_h5 at
 5 mm cells, 26 % of the mud past the obstacle at 1 s, 21 % at 2 s). The VOF front then runs
 ahead of a single-phase model's for a reason that is not the mud's rheology. This measures it
 in each written field, so that the run's metadata and report say when the VOF reference
