@@ -20,22 +20,17 @@ from pathlib import Path
 from typing import Any
 
 from .baseline import BaselineError, _checked_run, _stored_case, folder
-from .series import read_json, write_json
+from .series import read_csv, read_json, write_json
 
 FIELD_KEYS = ("trapped_air",)  # run.json keys computed from the written fields
 ROW_RTOL = 2e-8  # two units in the ninth significant digit of series.csv at most
 
 
-def _rows(csv: Path) -> dict[tuple[str, str, str], str]:
-    """series.csv's rows keyed by (time, quantity, probe), values as written."""
-    lines = csv.read_text().splitlines()
-    if not lines or lines[0] != "time,quantity,probe,value":
-        raise BaselineError(f"{csv}: not a series file")
-    out = {}
-    for ln in lines[1:]:
-        t, q, p, v = ln.split(",")
-        out[(t, q, p)] = v
-    return out
+def _rows(csv: Path) -> dict[tuple[float, str, str], float]:
+    """series.csv's rows keyed by (time, quantity, probe)."""
+    s = read_csv(csv)
+    return dict(zip(zip(s.time.tolist(), s.quantity.tolist(), s.probe.tolist()),
+                    s.value.tolist()))
 
 
 def _departing_rows(run_csv: Path, base_csv: Path, t_end: float) -> int:
@@ -49,11 +44,11 @@ def _departing_rows(run_csv: Path, base_csv: Path, t_end: float) -> int:
     16,661 rows of a slope20_h5 rerun on another CPU, where every field value was the same."""
     run, base = _rows(run_csv), _rows(base_csv)
     probes = {k[1:] for k in base}
-    early = [k for k in run if float(k[0]) < t_end - 1e-9 and k[1:] in probes]
+    early = [k for k in run if k[0] < t_end - 1e-9 and k[1:] in probes]
     if not early:
         raise BaselineError(f"{run_csv}: no rows to check against the baseline")
-    return sum(k not in base or not math.isclose(float(base[k]), float(run[k]),
-                                                 rel_tol=ROW_RTOL, abs_tol=1e-300)
+    return sum(k not in base or not math.isclose(base[k], run[k], rel_tol=ROW_RTOL,
+                                                 abs_tol=1e-300)
                for k in early)
 
 

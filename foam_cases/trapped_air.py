@@ -65,8 +65,8 @@ def trapped_air(case_dir: str | Path) -> dict[str, Any]:
     """
     times, share, air = [], [], []
     for t in write_times(case_dir):
-        f = alpha_at(case_dir, t)
-        if t <= 0.0 or f is None:
+        f = alpha_at(case_dir, t) if t > 0.0 else None  # the initial field: no flow yet
+        if f is None:
             continue
         r = air_under_mud(f)
         times.append(t)
