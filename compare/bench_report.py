@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .baseline import cpu_model
+from .bench_specialise import AGREE_RTOL
 from .series import atomic_write_text
 
 TARGET_NS_BINGHAM_2T = 300.0  # issue 5: Bingham flume step <= 0.3 us per particle-step, 2 threads
@@ -221,11 +222,15 @@ def specialise_section(rows: list[dict[str, Any]]) -> list[str]:
                          "(bit for bit the same state).")
         else:
             diff = r.get("difference")
-            what = (", ".join(f"{k} {v:.3g}" for k, v in diff.items())
+            what = (", ".join(f"{k} {v['abs']:.3g} ({v['rel']:.2g})" for k, v in diff.items())
                     if isinstance(diff, dict) else str(diff))
-            notes.append(f"  Results: DIFFER. Distinct final-state digests: {n_dig['specialised']} "
-                         f"specialised, {n_dig['general']} general, after {steps} steps; "
-                         f"largest absolute difference, first pair: {what}.")
+            head = ("the same to rounding, not bit for bit" if r.get("agree") else "DIFFER")
+            notes.append(f"  Results: {head}. Distinct final-state digests: "
+                         f"{n_dig['specialised']} specialised, {n_dig['general']} general, after "
+                         f"{steps} steps; largest absolute difference, first pair (over the "
+                         f"field's largest value): {what}; the paths agree to rounding within "
+                         f"{AGREE_RTOL:g} of each field's largest value (the compiler may order "
+                         "the sums of the two variants differently).")
         if not r["repeatable"]:
             notes.append("  Children of the same path did not all end in the same state (the "
                          "runs are not repeatable).")
@@ -313,6 +318,7 @@ def csv_rows(results: dict[str, Any]) -> list[list[Any]]:
             add("specialise", r["case"], "sph", cfg, 1, f"saving_{q}",
                 _saving(r[f"ratio_{q}"]))
         add("specialise", r["case"], "sph", cfg, 1, "states_identical", int(r["identical"]))
+        add("specialise", r["case"], "sph", cfg, 1, "states_agree", int(r.get("agree", False)))
     if results.get("order"):
         from .bench_order import order_csv_rows
         order_csv_rows(results["order"], add)

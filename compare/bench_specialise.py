@@ -19,7 +19,10 @@ at dx = 1.5 mm, 38 x 76 = 2,888 fluid particles; ``slope20_h5`` at dx = 10 mm), 
 - every child runs the same number of steps from the same initial state, and reports a sha256
   of its final state (x, y, u, v, rho, rho_acc bytes): the results match when all digests of
   both paths are equal. The first pair also saves its final states, so that a mismatch is
-  reported as the largest absolute difference per field.
+  reported as the largest absolute difference per field, and relative to the field's largest
+  value: within ``AGREE_RTOL`` the paths agree to rounding. Bit for bit is not guaranteed:
+  LLVM may vectorise the two variants apart (seen with AVX-512 on a Zen 4 machine: 3.8e-15
+  relative), while a dropped term of physical size would move the state far more.
 """
 from __future__ import annotations
 
@@ -32,6 +35,7 @@ from .bench import MAX_BLOCK_STEPS, Plan, alternated_pairs, say, summarise_pairs
 from .bench_sph import STATE_FIELDS
 
 PATHS = ("specialised", "general")
+AGREE_RTOL = 1e-12  # as tests/test_sph_scheme.py allows between the two paths
 
 
 def child_spec(case: str, dx: float, path: str, warm_steps: int, steps: int, blocks: int,
@@ -51,15 +55,27 @@ def steps_per_block(plan: Plan, n_fluid: int) -> int:
     return min(MAX_BLOCK_STEPS, max(3, round(plan.specialise_pset / (1.1 * n_fluid))))
 
 
-def state_difference(a: Path, b: Path) -> dict[str, float] | str:
-    """Largest absolute difference per field between two saved states (or why there is none)."""
+def state_difference(a: Path, b: Path) -> dict[str, dict[str, float]] | str:
+    """Per field of two saved states, the largest absolute difference (``abs``) and that
+    difference over the field's largest magnitude in ``a`` (``rel``; 0 for a field of zeros
+    in both), or why there is none."""
     import numpy as np
     if not (a.is_file() and b.is_file()):
         return "states not saved"
+    out = {}
     with np.load(a) as sa, np.load(b) as sb:
         if any(sa[k].shape != sb[k].shape for k in STATE_FIELDS):
             return "particle counts differ"
-        return {k: float(np.max(np.abs(sa[k] - sb[k]), initial=0.0)) for k in STATE_FIELDS}
+        for k in STATE_FIELDS:
+            d = float(np.max(np.abs(sa[k] - sb[k]), initial=0.0))
+            scale = float(np.max(np.abs(sa[k]), initial=0.0))
+            out[k] = {"abs": d, "rel": d / scale if scale > 0 else (0.0 if d == 0 else np.inf)}
+    return out
+
+
+def agree_to_rounding(diff: dict[str, dict[str, float]] | str) -> bool:
+    """Whether every field of a ``state_difference`` lies within ``AGREE_RTOL``."""
+    return isinstance(diff, dict) and all(v["rel"] <= AGREE_RTOL for v in diff.values())
 
 
 def bench_case(plan: Plan, work: Path, case: str, dx: float) -> dict[str, Any]:
@@ -104,17 +120,26 @@ def bench_case(plan: Plan, work: Path, case: str, dx: float) -> dict[str, Any]:
     row["identical"] = (bool(digests["specialised"]) and bool(digests["general"])
                         and len(set(both)) == 1 and len(totals) == 1)
     row["repeatable"] = all(len(set(digests[p])) <= 1 for p in PATHS)
+    row["agree"] = row["identical"]
     if not row["identical"]:
         row["difference"] = state_difference(work / f"specialise-{case}-specialised.npz",
                                              work / f"specialise-{case}-general.npz")
+        row["agree"] = len(totals) == 1 and agree_to_rounding(row["difference"])
     row["ok"] = bool(pairs)
     if not pairs:
         row["error"] = "; ".join(errors) or "no pair measured"
     say(plan, f"specialise {case}: N={n}, saving wall "
         f"{1 - row['ratio_wall']['median']:.1%}, CPU {1 - row['ratio_cpu']['median']:.1%}, "
-        f"states {'identical' if row['identical'] else 'DIFFER'}" if pairs else
+        f"states {verdict(row)}" if pairs else
         f"specialise {case} FAILED: {row['error']}")
     return row
+
+
+def verdict(row: dict[str, Any]) -> str:
+    """``identical`` (bit for bit), ``agree to rounding`` or ``DIFFER``."""
+    if row["identical"]:
+        return "identical"
+    return "agree to rounding" if row.get("agree") else "DIFFER"
 
 
 def bench_specialise(plan: Plan, work: Path) -> list[dict[str, Any]]:

@@ -66,10 +66,11 @@ SPECIALISED = ["viscous", "split"]
 GENERAL = ["viscous", "variable_mu", "obstacles", "diffusion", "split"]
 
 
-def _fake_sph_child(differ=False):
+def _fake_sph_child(differ=0.0):
     """A stand-in for ``compare.bench.sph_child`` in the specialise part: fixed costs (general
     1000 ns, specialised 900 ns per particle-step; CPU 800 and 600), switch words as a water
-    scene's (slope20_h5: the general ones on both paths) and a state digest per path."""
+    scene's (slope20_h5: the general ones on both paths) and a state digest per path (the
+    general path's state moved by ``differ``)."""
     import numpy as np
 
     def child(spec, timeout=7200.0):
@@ -80,7 +81,7 @@ def _fake_sph_child(differ=False):
         blocks = [{"wall_s": wall * ps, "cpu_s": cpu * ps, "steps": spec["steps"],
                    "particle_steps": ps, "fluid_particle_steps": 0.9 * ps,
                    "solver_iterations": 0} for _ in range(spec["repeats"])]
-        x = np.arange(5.0) + (1e-12 if general and differ else 0.0)
+        x = np.arange(5.0) + (differ if general else 0.0)
         if spec.get("state_out"):
             np.savez(spec["state_out"], **{k: x for k in ("x", "y", "u", "v", "rho", "rho_acc")})
         res = {"fluid_particles": 2888, "blocks": blocks, "switches":
@@ -91,7 +92,7 @@ def _fake_sph_child(differ=False):
     return child
 
 
-def _specialise_run(tmp_path, monkeypatch, differ=False):
+def _specialise_run(tmp_path, monkeypatch, differ=0.0):
     return run_bench_part(tmp_path, monkeypatch, _fake_sph_child(differ), "specialise")
 
 
@@ -126,6 +127,7 @@ def test_specialise_part_plan_report_and_csv(tmp_path, monkeypatch):
     assert float(q["dambreak_water", "specialised/general", "ratio_cpu"]["median"]) == \
         pytest.approx(0.75)
     assert q["dambreak_water", "specialised/general", "states_identical"]["median"] == "1"
+    assert q["dambreak_water", "specialised/general", "states_agree"]["median"] == "1"
     assert float(q["dambreak_water", "general", "ns_per_particle_step"]["median"]) == \
         pytest.approx(1000.0)
     assert q["dambreak_water", "specialised", "ns_per_particle_step"]["n"] == str(plan.repeats)
@@ -133,8 +135,18 @@ def test_specialise_part_plan_report_and_csv(tmp_path, monkeypatch):
 
 
 def test_specialise_part_reports_differing_states(tmp_path, monkeypatch):
-    _, _, md, table = _specialise_run(tmp_path, monkeypatch, differ=True)
+    _, _, md, table = _specialise_run(tmp_path, monkeypatch, differ=1e-6)
     assert "Results: DIFFER." in md and "Results: identical" not in md
-    assert "x 1e-12" in md  # the largest absolute difference of the first pair
-    row = [r for r in table if r["quantity"] == "states_identical"]
-    assert [r["median"] for r in row] == ["0"]
+    assert "x 1e-06 (2.5e-07)" in md  # the largest difference of the first pair, and over 4
+    q = {r["quantity"]: r["median"] for r in table if r["quantity"].startswith("states_")}
+    assert q == {"states_identical": "0", "states_agree": "0"}
+
+
+def test_specialise_part_tells_rounding_from_a_difference(tmp_path, monkeypatch):
+    """States apart by 2.5e-15 of the field's largest value (as two vectorisations of the same
+    sums can be) agree to rounding; they are still not called identical."""
+    _, _, md, table = _specialise_run(tmp_path, monkeypatch, differ=1e-14)
+    assert "Results: the same to rounding, not bit for bit." in md
+    assert "DIFFER" not in md and "Results: identical" not in md
+    q = {r["quantity"]: r["median"] for r in table if r["quantity"].startswith("states_")}
+    assert q == {"states_identical": "0", "states_agree": "1"}
