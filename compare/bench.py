@@ -69,6 +69,7 @@ class Plan:
     repeats: int = 5
     pset: float = 1.0e6            # particle-steps per timed block (sets steps per block)
     cost_t: float = COST_T         # s, flow time the cost part's implicit children reach untimed
+    cost_runs: int = 3             # child processes per configuration of the cost part
     pysph_python: str = PYSPH_PYTHON
     pysph_dx: tuple[float, ...] = (0.03, 0.02)
     pysph_tf: float = 0.5
@@ -248,39 +249,69 @@ def summarise_pairs(row: dict[str, Any], costs: dict[str, list[dict[str, float]]
     row["ratio_cpu"] = stats([p["cpu"] for p in pairs])
 
 
+def cost_spec(plan: Plan, n: int, scheme: str, threads: int) -> dict[str, Any]:
+    """The ``compare.bench_sph`` spec of one cost child: slope20_h5 at about ``n`` fluid
+    particles, blocks of about ``plan.pset`` particle-steps."""
+    steps = min(MAX_BLOCK_STEPS, max(3, round(plan.pset / (1.1 * n))))
+    return {"case": "slope20_h5", "threads": threads, "repeats": plan.repeats,
+            "overrides": {"sph.dx": dx_for(n), "sph.viscous_scheme": scheme,
+                          "sph.threads": threads},
+            "warm_t": plan.cost_t if scheme == "implicit" else 0.0,
+            "warm_steps": max(2, steps // 4), "steps": steps}
+
+
+def cost_row(n: int, scheme: str, threads: int, spec: dict[str, Any],
+             children: list[dict[str, Any]]) -> dict[str, Any]:
+    """One configuration's row from its children (``sph_child`` results): each rate of
+    ``block_rates`` as the statistics, over the children that ran, of each child's median
+    over its blocks; the largest peak RSS; the failures."""
+    done = [c["result"] for c in children if c["ok"]]
+    errors = [c["error"] for c in children if not c["ok"]]
+    row = {"n_target": n, "scheme": scheme, "threads": threads, "dx": spec["overrides"]["sph.dx"],
+           "ok": bool(done), "error": "; ".join(errors), "children": len(done),
+           "failed_children": len(errors),
+           "rss_mb": max((c["rss_kb"] for c in children if c["ok"]), default=0) / 1024}
+    if done:
+        medians: dict[str, list[float]] = {}
+        for res in done:
+            for k, v in block_rates(res["blocks"]).items():
+                if v:
+                    medians.setdefault(k, []).append(statistics.median(v))
+        row.update({"fluid_particles": done[0]["fluid_particles"],
+                    "warm_s": statistics.median(r["warm_s"] for r in done),
+                    "dt": done[0]["dt_last"],
+                    "t_timed": statistics.median(r["t_timed"] for r in done),
+                    "blocks_per_child": len(done[0]["blocks"]),
+                    **{k: stats(v) for k, v in medians.items()}})
+    return row
+
+
 def bench_cost(plan: Plan) -> list[dict[str, Any]]:
-    """SPH cost per particle-step of slope20_h5 at each size, thread count and scheme."""
-    rows = []
+    """SPH cost per particle-step of slope20_h5 at each size, thread count and scheme.
+
+    Each configuration runs in ``plan.cost_runs`` child processes, in rounds over all the
+    configurations (round 1 of every one, then round 2, ...), so that a change of the host's
+    speed during the part falls on every configuration rather than on one."""
     for scheme in plan.schemes:
         warm_up(plan, "slope20_h5", {"sph.dx": dx_for(min(plan.sizes)),
                                      "sph.viscous_scheme": scheme})
-    for n in plan.sizes:
-        for scheme in plan.schemes:
-            for th in plan.threads:
-                steps = min(MAX_BLOCK_STEPS, max(3, round(plan.pset / (1.1 * n))))
-                spec = {"case": "slope20_h5", "threads": th, "repeats": plan.repeats,
-                        "overrides": {"sph.dx": dx_for(n), "sph.viscous_scheme": scheme,
-                                      "sph.threads": th},
-                        "warm_t": plan.cost_t if scheme == "implicit" else 0.0,
-                        "warm_steps": max(2, steps // 4),
-                        "steps": steps}
-                r = sph_child(spec)
-                row = {"n_target": n, "scheme": scheme, "threads": th,
-                       "dx": spec["overrides"]["sph.dx"], "ok": r["ok"], "error": r["error"],
-                       "rss_mb": r["rss_kb"] / 1024}
-                if r["ok"]:
-                    res = r["result"]
-                    row.update({"fluid_particles": res["fluid_particles"],
-                                "warm_s": res["warm_s"], "dt": res["dt_last"],
-                                "t_timed": res["t_timed"],
-                                **{k: stats(v) for k, v in block_rates(res["blocks"]).items()}})
-                    say(plan, f"cost N={res['fluid_particles']} {scheme} {th} thr: "
-                        f"{row['ns_per_particle_step']['median']:.0f} ns/particle-step, "
-                        f"{row['rss_mb']:.0f} MB")
-                else:
-                    say(plan, f"cost N~{n} {scheme} {th} thr FAILED: {r['error']}")
-                rows.append(row)
-    return rows
+    configs = [(n, scheme, th) for n in plan.sizes for scheme in plan.schemes
+               for th in plan.threads]
+    children: dict[tuple[int, str, int], list[dict[str, Any]]] = {c: [] for c in configs}
+    for k in range(plan.cost_runs):
+        for n, scheme, th in configs:
+            r = sph_child(cost_spec(plan, n, scheme, th))
+            children[n, scheme, th].append(r)
+            if r["ok"]:
+                res = r["result"]
+                ns = stats(block_rates(res["blocks"])["ns_per_particle_step"])["median"]
+                say(plan, f"cost run {k + 1}/{plan.cost_runs} N={res['fluid_particles']} "
+                    f"{scheme} {th} thr: {ns:.0f} ns/particle-step, {r['rss_kb'] / 1024:.0f} MB")
+            else:
+                say(plan, f"cost run {k + 1}/{plan.cost_runs} N~{n} {scheme} {th} thr "
+                    f"FAILED: {r['error']}")
+    return [cost_row(n, scheme, th, cost_spec(plan, n, scheme, th), children[n, scheme, th])
+            for n, scheme, th in configs]
 
 
 def run_bench(plan: Plan, out: Path) -> dict[str, Any]:
@@ -345,15 +376,17 @@ def cmd_bench(args: Any) -> int:
     threads = _ints(args.threads, "threads")
     if threads and max(threads) > (os.cpu_count() or 1):
         raise UsageError(f"--threads: this machine has {os.cpu_count()} cores")
-    if args.repeats is not None and args.repeats < 1:
-        raise UsageError("--repeats must be at least 1")
+    for flag in ("repeats", "cost_runs"):
+        if getattr(args, flag, None) is not None and getattr(args, flag) < 1:
+            raise UsageError(f"--{flag.replace('_', '-')} must be at least 1")
     for d in args.vof_run:
         if not ((d / "run.json").is_file() and (d / "series.csv").is_file()):
             raise UsageError(f"--vof-run {d}: not a run folder (run.json, series.csv)")
     out = args.out if args.out is not None else default_out()
     _check_writable(out)
     plan = Plan.make(args.quick, sizes=_ints(args.sizes, "sizes"), threads=threads,
-                     parts=parts, repeats=args.repeats, vof_runs=tuple(args.vof_run) or None,
+                     parts=parts, repeats=args.repeats,
+                     cost_runs=getattr(args, "cost_runs", None), vof_runs=tuple(args.vof_run) or None,
                      pysph_python=args.pysph_python)
     old = signal.signal(signal.SIGTERM, _sigterm)
     try:

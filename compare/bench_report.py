@@ -61,13 +61,20 @@ def _commit() -> str:
         return "?"
 
 
+def _runs(r: dict[str, Any]) -> str:
+    """Child processes of a cost row that ran (and how many failed, if any)."""
+    n = r.get("children", r["ns_per_particle_step"]["n"])
+    failed = r.get("failed_children", 0)
+    return f"{n}" + (f" ({failed} failed)" if failed else "")
+
+
 def cost_section(rows: list[dict[str, Any]]) -> list[str]:
     """Markdown of part 1 and its targets."""
     out = ["## 1. SPH cost per particle-step, `slope20_h5` (stepping only)", "",
            "| fluid N | dx (mm) | viscous scheme | threads | particles/step (fluid+ghost) | "
            "ns / particle-step | ns / fluid particle-step | CPU ns / particle-step (all "
            "threads) | CG iterations/step | peak RSS (MB) | timed from t (ms) | "
-           "steps x blocks |", "|---" * 12 + "|"]
+           "runs x blocks x steps |", "|---" * 12 + "|"]
     for r in rows:
         if not r["ok"]:
             out.append(f"| ~{r['n_target']} | {1e3 * r['dx']:.2f} | {r['scheme']} | "
@@ -80,8 +87,12 @@ def cost_section(rows: list[dict[str, Any]]) -> list[str]:
             f"{_mmm(r.get('cpu_ns_per_particle_step'))} | "
             f"{_f(r['solver_iterations_per_step']['median'], '{:.1f}')} | "
             f"{r['rss_mb']:.0f} | {_f(1e3 * r.get('t_timed', math.nan), '{:.2f}')} | "
-            f"{r['steps_per_block']['median']:.0f} x {r['ns_per_particle_step']['n']} |")
-    out += ["", "Median (min-max) over the timed blocks. The implicit scheme is timed at every "
+            f"{_runs(r)} x {r.get('blocks_per_child', '?')} x "
+            f"{r['steps_per_block']['median']:.0f} |")
+    out += ["", "Median (min-max) over the runs: each configuration ran in as many child "
+            "processes, in rounds over all the configurations (so that a change of the host's "
+            "speed during the part falls on all of them), and a run's figure is the median of "
+            "its timed blocks. The implicit scheme is timed at every "
             "size from the same flow time, reached untimed (`COST_T` in compare/bench.py): "
             "past CG's start-up from rest, where it has no earlier corrections to start from. "
             "The explicit scheme is timed from rest. Targets (issue 5):", ""]

@@ -126,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sizes", help="fluid particle counts of the cost part, comma-separated")
     bench.add_argument("--threads", help="thread counts, comma-separated (default 1,2)")
     bench.add_argument("--repeats", type=int, help="timed repeats per measurement")
+    bench.add_argument("--cost-runs", type=int, dest="cost_runs",
+                       help="child processes per configuration of the cost part (default 3)")
     bench.add_argument("--vof-run", action="append", default=[], type=Path,
                        help="a VOF run folder of another mesh for the error part (repeatable)")
     bench.add_argument("--pysph-python", help="python of the PySPH virtual environment")

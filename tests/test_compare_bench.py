@@ -13,7 +13,8 @@ from compare_util import run_bench_part
 
 def test_bad_options_are_refused(tmp_path, capsys):
     for argv in (["--parts", "cost,nope"], ["--sizes", "0"], ["--sizes", "a,b"],
-                 ["--threads", "64"], ["--repeats", "0"], ["--vof-run", str(tmp_path)]):
+                 ["--threads", "64"], ["--repeats", "0"], ["--cost-runs", "0"],
+                 ["--vof-run", str(tmp_path)]):
         rc = main(["bench", "--quick", "--out", str(tmp_path / "out"), *argv])
         out, err = capsys.readouterr()
         assert rc == 2, argv
@@ -25,7 +26,8 @@ def test_bad_options_are_refused(tmp_path, capsys):
 def test_tiny_quick_bench_writes_table_and_csv(tmp_path, capsys):
     out = tmp_path / "bench"
     rc = main(["bench", "--quick", "--parts", "cost,pysph", "--sizes", "150", "--threads", "1",
-               "--repeats", "1", "--pysph-python", str(tmp_path / "no-venv" / "python"),
+               "--repeats", "1", "--cost-runs", "2",
+               "--pysph-python", str(tmp_path / "no-venv" / "python"),
                "--out", str(out)])
     assert rc == 0
     _, err = capsys.readouterr()
@@ -38,18 +40,42 @@ def test_tiny_quick_bench_writes_table_and_csv(tmp_path, capsys):
     assert len(body) == 2  # one size, two schemes, one thread count
     header = rows[0].count("|")
     assert all(ln.count("|") == header for ln in body)
+    assert all(ln.split("|")[12].strip().startswith("2 x 1 x ") for ln in body)  # runs x blocks
     with open(out / "benchmarks" / "benchmarks.csv", newline="") as f:
         table = list(csv.DictReader(f))
     cost = [r for r in table if r["quantity"] == "ns_per_particle_step"]
     assert {r["config"].split(";")[-1] for r in cost} == {"explicit", "implicit"}
     for r in cost:
         lo, med, hi = float(r["min"]), float(r["median"]), float(r["max"])
-        assert math.isfinite(med) and 0 < lo <= med <= hi
+        assert math.isfinite(med) and 0 < lo <= med <= hi and r["n"] == "2"
     # the implicit scheme is timed past a flow time reached untimed (compare.bench.COST_T),
     # the explicit one from rest, each after a quarter block's warm steps
     t0 = {r["config"].split(";")[-1]: float(r["median"]) for r in table
           if r["quantity"] == "timed_from_t_s"}
     assert 0.0 < t0["explicit"] < t0["implicit"]
+
+
+def test_a_cost_row_takes_the_median_over_its_runs():
+    """A configuration's figure is the median over its child processes of each child's median
+    block; a failed child is counted apart and leaves the others' figures alone."""
+    from compare.bench import cost_row
+
+    def child(ns_blocks, rss_kb=2048):
+        blocks = [{"wall_s": ns * 1e-9 * 1000, "cpu_s": ns * 1e-9 * 1000, "steps": 10,
+                   "particle_steps": 1000, "fluid_particle_steps": 900,
+                   "solver_iterations": 20} for ns in ns_blocks]
+        return {"ok": True, "error": "", "rss_kb": rss_kb, "result": {
+            "fluid_particles": 90, "warm_s": 1.0, "dt_last": 1e-4, "t_timed": 0.004,
+            "blocks": blocks}}
+    spec = {"overrides": {"sph.dx": 0.01}}
+    runs = [child([100, 101, 300]), child([200, 210, 190], rss_kb=4096), child([150, 160, 999]),
+            {"ok": False, "error": "killed", "rss_kb": 0}]
+    row = cost_row(90, "explicit", 2, spec, runs)
+    assert row["ok"] and row["children"] == 3 and row["failed_children"] == 1
+    assert row["ns_per_particle_step"] == {"median": 160.0, "min": 101.0, "max": 200.0, "n": 3}
+    assert row["solver_iterations_per_step"]["median"] == 2.0
+    assert row["rss_mb"] == 4.0 and row["blocks_per_child"] == 3 and "killed" in row["error"]
+    assert not cost_row(90, "explicit", 2, spec, runs[3:])["ok"]
 
 
 def test_a_cost_child_is_timed_from_its_warm_up_time():
