@@ -198,14 +198,15 @@ def ghost_state(ghosts, nf, x, y, u, v, rho, p, m, gx, gy, rho0, p0, c2):
         m[g] = m[a]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def with_ghosts(x, y, u, v, rho, m, ghosts, gx, gy, rho0, p0, c2):
     """Fluid arrays followed by the ghosts' state: X, Y, U, V, rho, P (equation of state
-    P = p0 + c^2 (rho - rho0)), m."""
+    P = p0 + c^2 (rho - rho0)), m. The fluid copy is parallel: at 160k particles it streams
+    13 arrays a step, which a second core halves."""
     nf, n = x.shape[0], x.shape[0] + ghosts.shape[0]
     X, Y, U, V = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     R, P, M = np.empty(n), np.empty(n), np.empty(n)
-    for i in range(nf):
+    for i in prange(nf):
         X[i], Y[i], U[i], V[i], R[i], M[i] = x[i], y[i], u[i], v[i], rho[i], m[i]
         P[i] = p0 + c2 * (rho[i] - rho0)
     ghost_state(ghosts, nf, X, Y, U, V, R, P, M, gx, gy, rho0, p0, c2)

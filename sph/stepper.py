@@ -126,24 +126,27 @@ def neighbourhood(x, y, u, v, rho, m, prm, segments, concave, convex, rects, sch
     return gh, X, Y, U, V, R, P, M, grid, start, order, xs, ys, anchor, near
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def update_density(rho, rho_acc, drho, prm, cnt, acc):
-    """rho += dt_last d rho/dt, then every n steps the reset to the mean over those n steps."""
+    """rho += dt_last d rho/dt, then every n steps the reset to the mean over those n steps
+    (element by element, so parallel loops change no bit)."""
     dt = acc[DT_LAST]
     if dt <= 0.0:
         return
-    for i in range(rho.shape[0]):
-        rho[i] += dt * drho[i]
     k = int(prm[NSMOOTH])
     if k > 1:
-        for i in range(rho.shape[0]):
+        for i in prange(rho.shape[0]):
+            rho[i] += dt * drho[i]
             rho_acc[i] += rho[i]
         cnt[SINCE] += 1
         if cnt[SINCE] == k:
-            for i in range(rho.shape[0]):
+            for i in prange(rho.shape[0]):
                 rho[i] = rho_acc[i] / k
                 rho_acc[i] = 0.0
             cnt[SINCE] = 0
+    else:
+        for i in prange(rho.shape[0]):
+            rho[i] += dt * drho[i]
     acc[DT_LAST] = 0.0
 
 
@@ -173,7 +176,10 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
     count, nbr, pf, drho, mu, grad = work[:6]
     nf, n = x.shape[0], X.shape[0]
     if scheme & SPLIT:  # ghosts' free-slip image for continuity and artificial viscosity
-        US, VS = U.copy(), V.copy()
+        US, VS = np.empty(n), np.empty(n)
+        for i_us in prange(nf):  # the ghost slots are slip_velocity's
+            US[i_us] = U[i_us]
+            VS[i_us] = V[i_us]
         slip_velocity(gh, nf, U, V, US, VS)
     else:
         US, VS = U, V
@@ -185,15 +191,16 @@ def rates(gh, X, Y, U, V, R, P, M, most, x, rho, rho_acc, prm, rheo, cnt, acc, w
     if acc[DT_LAST] > 0.0:
         update_density(rho, rho_acc, drho, prm, cnt, acc)
         c2 = prm[C] * prm[C]
-        for i in range(nf):
-            R[i] = rho[i]
-            P[i] = prm[P0] + c2 * (rho[i] - prm[RHO0])
+        p0_eos, rho0_eos = prm[P0], prm[RHO0]
+        for i_eos in prange(nf):
+            R[i_eos] = rho[i_eos]
+            P[i_eos] = p0_eos + c2 * (rho[i_eos] - rho0_eos)
         ghost_state(gh, nf, X, Y, U, V, R, P, M, prm[GX], prm[GY], prm[RHO0], prm[P0], c2)
     nm = n if scheme & VISCOUS else 0
     mu_all = np.zeros(nm)
     if scheme & VISCOUS:
-        for i in range(nf):
-            mu_all[i] = mu[i]
+        for i_mu in prange(nf):
+            mu_all[i_mu] = mu[i_mu]
         for k in range(gh.shape[0]):
             mu_all[nf + k] = mu[int(gh[k, 2])]
     if scheme & STRESS:

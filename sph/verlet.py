@@ -80,16 +80,18 @@ def build(x, y, h, skin, period, segments, concave, convex):
     return pool, cand, off, most
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def moved_beyond(x, y, x_ref, y_ref, limit, period):
-    """Whether a particle lies farther than ``limit`` from where it was at the last build."""
+    """Whether a particle lies farther than ``limit`` from where it was at the last build
+    (a parallel count rather than a serial scan that stops at the first: on most steps no
+    particle has, and the whole arrays are read either way)."""
     lim2 = limit * limit
-    for i in range(x.shape[0]):
+    far = 0
+    for i in prange(x.shape[0]):
         dx = min_image(x[i] - x_ref[i], period)
         dy = y[i] - y_ref[i]
-        if dx * dx + dy * dy > lim2:
-            return True
-    return False
+        far += 1 if dx * dx + dy * dy > lim2 else 0
+    return far > 0
 
 
 @njit(cache=True, parallel=True, inline="always")
