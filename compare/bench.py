@@ -386,7 +386,8 @@ def cmd_bench(args: Any) -> int:
     _check_writable(out)
     plan = Plan.make(args.quick, sizes=_ints(args.sizes, "sizes"), threads=threads,
                      parts=parts, repeats=args.repeats,
-                     cost_runs=getattr(args, "cost_runs", None), vof_runs=tuple(args.vof_run) or None,
+                     cost_runs=getattr(args, "cost_runs", None),
+                     vof_runs=tuple(args.vof_run) or None,
                      pysph_python=args.pysph_python)
     old = signal.signal(signal.SIGTERM, _sigterm)
     try:

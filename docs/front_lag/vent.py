@@ -20,9 +20,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from foamlib import FoamFile
 
 from compare import cases, foam_adapter
-from foam_cases import generate
+from foam_cases import FlumeParams, generate
 from foam_cases.mesh import build_grid
 
 VENT = "obstacleLee"
@@ -43,9 +44,9 @@ def open_lee_face(case_dir: Path, air_only: bool = False) -> int:
     alpha is held at 0 on the face (fixedValue), so the alpha flux through it is nil and
     only air crosses it; otherwise mud may leave too (inletOutlet)."""
     meta = generate.read_meta(case_dir)
-    p = foam_adapter.FlumeParams(**meta["params"])
+    p = FlumeParams(**meta["params"])
     x_lee = p.obstacle_x + p.obstacle_thickness
-    bm = generate.FoamFile(case_dir / "system" / "blockMeshDict")
+    bm = FoamFile(case_dir / "system" / "blockMeshDict")
     points = bm["vertices"]
     boundary = [list(e) for e in bm["boundary"]]
     for name, spec in boundary:
@@ -99,7 +100,8 @@ def main(argv: list[str]) -> int:
     doc = foam_adapter.run_case(case, out)
     mv, air = doc["mud_volume"], doc["trapped_air"]
     print(f"vent: {doc['wall_time_s']:.0f} s; mud volume {mv['initial_m2']:.6g} -> "
-          f"{mv['final_m2']:.6g} m2 (drift before outflow {mv['max_relative_drift_before_outflow']:.2%}); "
+          f"{mv['final_m2']:.6g} m2 (drift before outflow "
+          f"{mv['max_relative_drift_before_outflow']:.2%}); "
           f"trapped air at most {air['max_share']:.1%} of the mud at {air['t_max']} s")
     return 0
 
