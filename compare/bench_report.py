@@ -89,10 +89,10 @@ def cost_section(rows: list[dict[str, Any]]) -> list[str]:
             f"{r['rss_mb']:.0f} | {_f(1e3 * r.get('t_timed', math.nan), '{:.2f}')} | "
             f"{_runs(r)} x {r.get('blocks_per_child', '?')} x "
             f"{r['steps_per_block']['median']:.0f} |")
-    out += ["", "Median (min-max) over the runs: each configuration ran in as many child "
-            "processes, in rounds over all the configurations (so that a change of the host's "
-            "speed during the part falls on all of them), and a run's figure is the median of "
-            "its timed blocks. The implicit scheme is timed at every "
+    out += ["", "Median (min-max) over the runs: each configuration ran in the child "
+            "processes the last column counts, in rounds over all the configurations (so that "
+            "a change of the host's speed during the part falls on all of them), and a run's "
+            "figure is the median of its timed blocks. The implicit scheme is timed at every "
             "size from the same flow time, reached untimed (`COST_T` in compare/bench.py): "
             "past CG's start-up from rest, where it has no earlier corrections to start from. "
             "The explicit scheme is timed from rest. Targets (issue 5):", ""]
