@@ -297,10 +297,11 @@ def bench_cost(plan: Plan) -> list[dict[str, Any]]:
                                      "sph.viscous_scheme": scheme})
     configs = [(n, scheme, th) for n in plan.sizes for scheme in plan.schemes
                for th in plan.threads]
+    specs = {c: cost_spec(plan, *c) for c in configs}
     children: dict[tuple[int, str, int], list[dict[str, Any]]] = {c: [] for c in configs}
     for k in range(plan.cost_runs):
         for n, scheme, th in configs:
-            r = sph_child(cost_spec(plan, n, scheme, th))
+            r = sph_child(specs[n, scheme, th])
             children[n, scheme, th].append(r)
             if r["ok"]:
                 res = r["result"]
@@ -310,7 +311,7 @@ def bench_cost(plan: Plan) -> list[dict[str, Any]]:
             else:
                 say(plan, f"cost run {k + 1}/{plan.cost_runs} N~{n} {scheme} {th} thr "
                     f"FAILED: {r['error']}")
-    return [cost_row(n, scheme, th, cost_spec(plan, n, scheme, th), children[n, scheme, th])
+    return [cost_row(n, scheme, th, specs[n, scheme, th], children[n, scheme, th])
             for n, scheme, th in configs]
 
 
@@ -377,7 +378,7 @@ def cmd_bench(args: Any) -> int:
     if threads and max(threads) > (os.cpu_count() or 1):
         raise UsageError(f"--threads: this machine has {os.cpu_count()} cores")
     for flag in ("repeats", "cost_runs"):
-        if getattr(args, flag, None) is not None and getattr(args, flag) < 1:
+        if getattr(args, flag) is not None and getattr(args, flag) < 1:
             raise UsageError(f"--{flag.replace('_', '-')} must be at least 1")
     for d in args.vof_run:
         if not ((d / "run.json").is_file() and (d / "series.csv").is_file()):
@@ -386,7 +387,7 @@ def cmd_bench(args: Any) -> int:
     _check_writable(out)
     plan = Plan.make(args.quick, sizes=_ints(args.sizes, "sizes"), threads=threads,
                      parts=parts, repeats=args.repeats,
-                     cost_runs=getattr(args, "cost_runs", None),
+                     cost_runs=args.cost_runs,
                      vof_runs=tuple(args.vof_run) or None,
                      pysph_python=args.pysph_python)
     old = signal.signal(signal.SIGTERM, _sigterm)

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .baseline import cpu_model
-from .bench_specialise import AGREE_RTOL
+from .bench_specialise import AGREE_RTOL, verdict
 from .series import atomic_write_text
 
 TARGET_NS_BINGHAM_2T = 300.0  # issue 5: Bingham flume step <= 0.3 us per particle-step, 2 threads
@@ -235,8 +235,7 @@ def specialise_section(rows: list[dict[str, Any]]) -> list[str]:
             diff = r.get("difference")
             what = (", ".join(f"{k} {v['abs']:.3g} ({v['rel']:.2g})" for k, v in diff.items())
                     if isinstance(diff, dict) else str(diff))
-            head = ("the same to rounding, not bit for bit" if r.get("agree") else "DIFFER")
-            notes.append(f"  Results: {head}. Distinct final-state digests: "
+            notes.append(f"  Results: {verdict(r)}. Distinct final-state digests: "
                          f"{n_dig['specialised']} specialised, {n_dig['general']} general, after "
                          f"{steps} steps; largest absolute difference, first pair (over the "
                          f"field's largest value): {what}; the paths agree to rounding within "

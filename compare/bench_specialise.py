@@ -136,10 +136,11 @@ def bench_case(plan: Plan, work: Path, case: str, dx: float) -> dict[str, Any]:
 
 
 def verdict(row: dict[str, Any]) -> str:
-    """``identical`` (bit for bit), ``agree to rounding`` or ``DIFFER``."""
+    """Whether the two paths' final states are ``identical`` (bit for bit), the same to
+    rounding (within ``AGREE_RTOL``) or ``DIFFER``: the log's and the report's words."""
     if row["identical"]:
         return "identical"
-    return "agree to rounding" if row.get("agree") else "DIFFER"
+    return "the same to rounding, not bit for bit" if row.get("agree") else "DIFFER"
 
 
 def bench_specialise(plan: Plan, work: Path) -> list[dict[str, Any]]:

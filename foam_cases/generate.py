@@ -103,12 +103,16 @@ def air_pressure(p: FlumeParams, x: float, y: np.ndarray) -> np.ndarray:
     return p.rho_air * (p.gravity[0] * x + p.gravity[1] * np.asarray(y))
 
 
+def nonuniform_scalars(values: np.ndarray) -> str:
+    """A patch field's ``nonuniform List<scalar>`` as text: foamlib would write a plain list,
+    which a patch field does not accept."""
+    return (f"nonuniform List<scalar> {len(values)}\n        (\n"
+            + "".join(f"            {v:.10g}\n" for v in values) + "        )")
+
+
 def _outflow_pressure(dest: Path, y: np.ndarray, p: FlumeParams) -> None:
     path = dest / "0.orig" / "p_rgh"
-    values = air_pressure(p, p.length, y)
-    # Written as text: foamlib would write a plain list, which a patch field does not accept.
-    field = (f"nonuniform List<scalar> {len(values)}\n        (\n"
-             + "".join(f"            {v:.10g}\n" for v in values) + "        )")
+    field = nonuniform_scalars(air_pressure(p, p.length, y))
     text = path.read_text()
     entry = re.compile(r"(\n    outflow\s*\{\s*type\s+prghPressure;\s*p\s+)[^;]*;", re.S)
     text, n = entry.subn(lambda m: m.group(1) + field + ";", text)

@@ -19,23 +19,14 @@ import re
 import sys
 from pathlib import Path
 
-import numpy as np
 from foamlib import FoamFile
 
 from compare import cases, foam_adapter
+from compare.case import parse_override
 from foam_cases import FlumeParams, generate
 from foam_cases.mesh import build_grid
 
 VENT = "obstacleLee"
-
-
-def _value(text: str) -> object:
-    for cast in (int, float):
-        try:
-            return cast(text)
-        except ValueError:
-            pass
-    return text
 
 
 def open_lee_face(case_dir: Path, air_only: bool = False) -> int:
@@ -58,11 +49,8 @@ def open_lee_face(case_dir: Path, air_only: bool = False) -> int:
     boundary.insert(3, [VENT, {"type": "patch", "faces": lee}])
     bm["boundary"] = [tuple(e) for e in boundary]
     grid = build_grid(p)
-    ny = grid.ny[0]
-    y = (0.5 + np.arange(ny)) * p.obstacle_height / ny
-    pressure = generate.air_pressure(p, x_lee, y)
-    field = (f"nonuniform List<scalar> {ny}\n        (\n"
-             + "".join(f"            {v:.10g}\n" for v in pressure) + "        )")
+    ny = grid.ny[0]  # the lee face spans the grid's lowest block row, bottom up
+    field = generate.nonuniform_scalars(generate.air_pressure(p, x_lee, grid.y_centres()[:ny]))
     entries = {
         "p_rgh": f"type prghPressure; p {field}; value uniform 0;",
         "U": "type pressureInletOutletVelocity; value uniform (0 0 0);",
@@ -86,8 +74,8 @@ def main(argv: list[str]) -> int:
         return 2
     out = Path(argv[0])
     air_only = "--air-only" in argv[1:]
-    overrides = dict(a.split("=", 1) for a in argv[1:] if a != "--air-only")
-    case = cases.get("slope20_h5", {k: _value(v) for k, v in overrides.items()})
+    overrides = dict(parse_override(a) for a in argv[1:] if a != "--air-only")
+    case = cases.get("slope20_h5", overrides)
     plain = generate.write_case
 
     def write_vented(p, dest):  # the adapter's write_case, then the lee face opened
